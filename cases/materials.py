@@ -1,0 +1,62 @@
+"""Materials of the case schema (physics.md section 2). SI units inside."""
+from dataclasses import dataclass
+
+from .fields import CaseError, check_dataclass, quantity
+
+
+@dataclass(frozen=True, kw_only=True)
+class ViscoplasticFluid:
+    """A Herschel-Bulkley fluid (Newtonian when yield_stress = 0 and flow_index = 1).
+
+    density [kg/m3], yield_stress tau_c [Pa], consistency K [Pa s^n] (the viscosity
+    [Pa s] of a Newtonian fluid), flow_index n [-].
+    """
+
+    density: float = quantity("density_kg_m3", "kg/m3", low=1.0, high=2.0e4)
+    consistency: float = quantity("consistency_pa_sn", "Pa s^n", low=0.0, high=1.0e5,
+                                  low_inclusive=False)
+    yield_stress: float = quantity("yield_stress_pa", "Pa", low=0.0, high=1.0e4, default=0.0)
+    flow_index: float = quantity("flow_index", "", low=0.05, high=2.0, default=1.0)
+    kind = "fluid"
+
+    def __post_init__(self):
+        check_dataclass(self, "material")
+
+    @property
+    def newtonian(self):
+        """True for tau_c = 0 and n = 1."""
+        return self.yield_stress == 0.0 and self.flow_index == 1.0
+
+
+@dataclass(frozen=True, kw_only=True)
+class GrainMaterial:
+    """Dry frictional grains for the DEM side (linear spring-dashpot contacts).
+
+    mean_diameter d [m], polydispersity: diameters spread uniformly over
+    +-polydispersity * d [-], particle_density rho_p [kg/m3], normal_stiffness kn
+    [N/m], tangential_stiffness kt [N/m], friction mu [-], restitution e [-], and
+    the mu(I) law (theta_min, theta_max [deg], I0 [-]) used by the comparison layer.
+    """
+
+    mean_diameter: float = quantity("mean_diameter_m", "m", low=1e-5, high=0.1)
+    polydispersity: float = quantity("polydispersity", "", low=0.0, high=0.5, default=0.1)
+    particle_density: float = quantity("particle_density_kg_m3", "kg/m3", low=100.0, high=2.0e4)
+    normal_stiffness: float = quantity("normal_stiffness_n_m", "N/m", low=1.0, high=1e9)
+    tangential_stiffness: float = quantity("tangential_stiffness_n_m", "N/m", low=0.0, high=1e9)
+    friction: float = quantity("friction", "", low=0.0, high=2.0)
+    restitution: float = quantity("restitution", "", low=0.01, high=1.0, low_inclusive=True,
+                                  high_inclusive=False)
+    friction_angle_min_deg: float = quantity("friction_angle_min_deg", "deg", low=0.0, high=60.0,
+                                             default=14.0)
+    friction_angle_max_deg: float = quantity("friction_angle_max_deg", "deg", low=0.0, high=80.0,
+                                             default=24.0)
+    inertial_number_ref: float = quantity("inertial_number_ref", "", low=1e-4, high=10.0, default=0.3)
+    size_classes: int = quantity("size_classes", "count", low=1, high=16, default=3)
+    kind = "grain"
+
+    def __post_init__(self):
+        check_dataclass(self, "material")
+        if self.friction_angle_max_deg <= self.friction_angle_min_deg:
+            raise CaseError(
+                f"material.friction_angle_max_deg = {self.friction_angle_max_deg!r}: must exceed "
+                f"friction_angle_min_deg = {self.friction_angle_min_deg!r}")

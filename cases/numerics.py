@@ -1,0 +1,91 @@
+"""Numerics and run control of the case schema. SI units inside."""
+from dataclasses import dataclass
+
+from .fields import check_dataclass, quantity
+
+
+@dataclass(frozen=True, kw_only=True)
+class SphNumerics:
+    """SPH numerics (physics.md section 3).
+
+    particle_spacing delta [m]; smoothing_ratio h_s / delta [-]; sound_speed c [m/s]
+    and viscosity_max eta_max [Pa s] (None: derived from the scene, and the run says
+    how); time_step_factor (the 0.25 of the time-step rule); density_diffusion delta
+    coefficient [-] of the diffusive continuity term; density_filter kind and period
+    [steps]; artificial_viscosity alpha [-] (0: none, the source's choice);
+    neighbour_skin [fraction of h_s] of the Verlet list.
+    """
+
+    particle_spacing: float = quantity("particle_spacing_m", "m", low=1e-5, high=1.0)
+    smoothing_ratio: float = quantity("smoothing_ratio", "", low=1.0, high=1.5, default=1.2)
+    sound_speed: float | None = quantity("sound_speed_m_s", "m/s", low=0.0, high=1e4,
+                                         low_inclusive=False, optional=True)
+    viscosity_max: float | None = quantity("viscosity_max_pa_s", "Pa s", low=0.0, high=1e7,
+                                           low_inclusive=False, optional=True)
+    time_step_factor: float = quantity("time_step_factor", "", low=0.0, high=2.0,
+                                       low_inclusive=False, default=0.25)
+    density_diffusion: float = quantity("density_diffusion", "", low=0.0, high=1.0, default=0.1)
+    density_filter: str = quantity("density_filter", "", choices=("shepard", "mean", "none"),
+                                   default="shepard")
+    density_filter_period: int = quantity("density_filter_period_steps", "count", low=1,
+                                          high=100000, default=20)
+    artificial_viscosity: float = quantity("artificial_viscosity", "", low=0.0, high=1.0,
+                                           default=0.0)
+    neighbour_skin: float = quantity("neighbour_skin", "", low=0.0, high=1.0, default=0.2)
+    regularisation_accuracy: float = quantity("regularisation_accuracy", "", low=1e-6, high=0.5,
+                                              default=0.01)
+    min_layers: int = quantity("min_layers", "count", low=1, high=1000, default=4)
+
+    def __post_init__(self):
+        check_dataclass(self, "sph")
+
+
+@dataclass(frozen=True, kw_only=True)
+class RunControl:
+    """When a run stops and what it records.
+
+    end_time [s] simulated; sample_interval [s] of the sensors; snapshot_interval
+    [s] of the particle snapshots (0: none); checkpoint_interval [s] of wall time;
+    steady_tolerance [-] and steady_window [s]: stop early once the watched
+    quantity changes by less than the tolerance over the window (0: never);
+    min_time [s] before the steady test may stop the run.
+    """
+
+    end_time: float = quantity("end_time_s", "s", low=0.0, high=1e5, low_inclusive=False)
+    sample_interval: float = quantity("sample_interval_s", "s", low=0.0, high=100.0,
+                                      low_inclusive=False, default=0.01)
+    snapshot_interval: float = quantity("snapshot_interval_s", "s", low=0.0, high=1e5,
+                                        default=0.05)
+    checkpoint_interval: float = quantity("checkpoint_interval_s", "s", low=1.0, high=1e6,
+                                          default=300.0)
+    steady_tolerance: float = quantity("steady_tolerance", "", low=0.0, high=1.0, default=0.0)
+    steady_window: float = quantity("steady_window_s", "s", low=0.0, high=1e4, default=1.0)
+    min_time: float = quantity("min_time_s", "s", low=0.0, high=1e5, default=0.0)
+
+    def __post_init__(self):
+        check_dataclass(self, "run")
+
+
+@dataclass(frozen=True, kw_only=True)
+class DemNumerics:
+    """DEM numerics for the LIGGGHTS bridge.
+
+    time_step [s] (None: derived from the contact time sqrt(m/kn) by
+    time_step_fraction); slab_width [m] of the quasi-2D periodic slab; neighbour
+    skin [m] (None: derived from the grain size); seed (a prime > 10000, as
+    LIGGGHTS requires); ranks: MPI ranks of the flow run.
+    """
+
+    time_step: float | None = quantity("time_step_s", "s", low=0.0, high=1e-2,
+                                       low_inclusive=False, optional=True)
+    time_step_fraction: float = quantity("time_step_fraction", "", low=0.0, high=1.0,
+                                         low_inclusive=False, default=0.088)
+    slab_width: float = quantity("slab_width_m", "m", low=0.0, high=1.0, low_inclusive=False,
+                                 default=0.01)
+    neighbour_skin: float | None = quantity("neighbour_skin_m", "m", low=0.0, high=0.1,
+                                            optional=True)
+    seed: int = quantity("seed", "count", low=10001, high=2**31 - 1, default=15485863)
+    ranks: int = quantity("ranks", "count", low=1, high=4096, default=1)
+
+    def __post_init__(self):
+        check_dataclass(self, "dem")
