@@ -13,7 +13,11 @@ class SphNumerics:
     how); time_step_factor (the 0.25 of the time-step rule); density_diffusion delta
     coefficient [-] of the diffusive continuity term; density_filter kind and period
     [steps]; artificial_viscosity alpha [-] (0: none, the source's choice);
-    neighbour_skin [fraction of h_s] of the Verlet list.
+    neighbour_skin [fraction of h_s] of the Verlet list; regularisation_accuracy:
+    the share of the mean shear rate below which the default eta_max stops
+    representing the yield stress; min_layers across the film or gate opening;
+    viscous_operator: "laplacian" (Morris pair form with the Herschel-Bulkley
+    viscosity) or "stress" (divergence of tau, physics.md's form).
     """
 
     particle_spacing: float = quantity("particle_spacing_m", "m", low=1e-5, high=1.0)
@@ -35,6 +39,8 @@ class SphNumerics:
     regularisation_accuracy: float = quantity("regularisation_accuracy", "", low=1e-6, high=0.5,
                                               default=0.01)
     min_layers: int = quantity("min_layers", "count", low=1, high=1000, default=4)
+    viscous_operator: str = quantity("viscous_operator", "", choices=("laplacian", "stress"),
+                                     default="laplacian")
 
     def __post_init__(self):
         check_dataclass(self, "sph")
@@ -74,6 +80,13 @@ class DemNumerics:
     time_step_fraction); slab_width [m] of the quasi-2D periodic slab; neighbour
     skin [m] (None: derived from the grain size); seed (a prime > 10000, as
     LIGGGHTS requires); ranks: MPI ranks of the flow run.
+    fill_volume_fraction [-]: the reservoir block is filled with this volume
+    fraction's worth of grains before settling (0.58: the bulk fraction measured
+    in a settled 10 d slab of mu = 0.5 spheres); settle_speed [m/s]: the settle
+    stops once the rms grain speed falls below it, checked every
+    settle_check_interval [s], and at the latest after settle_time_max [s];
+    refill_interval [s]: how often the steady (constant-head) reservoir is topped
+    up to its settled grain count.
     """
 
     time_step: float | None = quantity("time_step_s", "s", low=0.0, high=1e-2,
@@ -86,6 +99,16 @@ class DemNumerics:
                                             optional=True)
     seed: int = quantity("seed", "count", low=10001, high=2**31 - 1, default=15485863)
     ranks: int = quantity("ranks", "count", low=1, high=4096, default=1)
+    fill_volume_fraction: float = quantity("fill_volume_fraction", "", low=0.3, high=0.7,
+                                           default=0.58)
+    settle_speed: float = quantity("settle_speed_m_s", "m/s", low=0.0, high=1.0,
+                                   low_inclusive=False, default=0.005)
+    settle_check_interval: float = quantity("settle_check_interval_s", "s", low=0.0, high=1.0,
+                                            low_inclusive=False, default=0.01)
+    settle_time_max: float = quantity("settle_time_max_s", "s", low=0.0, high=100.0,
+                                      low_inclusive=False, default=2.0)
+    refill_interval: float = quantity("refill_interval_s", "s", low=0.0, high=10.0,
+                                      low_inclusive=False, default=0.002)
 
     def __post_init__(self):
         check_dataclass(self, "dem")

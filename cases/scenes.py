@@ -8,6 +8,7 @@ particles (SPH) or meshes and regions (LIGGGHTS).
 import math
 from dataclasses import dataclass
 
+from .analytic import herschel_bulkley_film, newtonian_film
 from .fields import CaseError, check_dataclass, quantity
 from .geometry import FluidBlock, Rectangle, Solid
 
@@ -52,6 +53,21 @@ class PeriodicChannel:
 
     def deepest_fluid(self):
         return self.fluid_depth
+
+    def expected_speed(self, material):
+        """Surface speed [m/s] of the steady film (physics.md section 5)."""
+        slope = math.radians(abs(self.slope_deg))
+        if material.newtonian:
+            film = newtonian_film(self.fluid_depth, slope, material.density, material.consistency)
+        else:
+            film = herschel_bulkley_film(self.fluid_depth, slope, material.density,
+                                         material.yield_stress, material.consistency,
+                                         material.flow_index)
+        return film.surface_velocity
+
+    def fluid_layers(self, particle_spacing):
+        """Particle layers across the film."""
+        return self.fluid_depth / particle_spacing
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -100,6 +116,13 @@ class Tank:
 
     def deepest_fluid(self):
         return self.column_height
+
+    def expected_speed(self, material):
+        """Free-fall speed [m/s] of the column's height, the surge front's scale."""
+        return math.sqrt(2.0 * GRAVITY * self.column_height)
+
+    def fluid_layers(self, particle_spacing):
+        return min(self.column_height, self.column_width) / particle_spacing
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -205,6 +228,16 @@ class Flume:
 
     def deepest_fluid(self):
         return self.reservoir_depth
+
+    def expected_speed(self, material):
+        """Speed [m/s] of a fall from the reservoir surface to the obstacle's foot."""
+        drop = self.reservoir_depth * math.cos(math.radians(self.slope_deg)) + \
+            self.obstacle_position * math.sin(math.radians(self.slope_deg))
+        return math.sqrt(2.0 * GRAVITY * drop)
+
+    def fluid_layers(self, particle_spacing):
+        """Particle layers across the gate opening."""
+        return self.gate_opening / particle_spacing
 
 
 SCENES = {cls.kind: cls for cls in (PeriodicChannel, Tank, Flume)}

@@ -1,0 +1,23 @@
+"""The LIGGGHTS bridge: a grain-flume case -> LIGGGHTS decks -> run -> raw records.
+
+contact   size classes, per-type-pair contact tables (damping from restitution), dt
+geometry  the slab box, gate/obstacle STL, frozen bed grains, fill and reservoir regions
+deck      the fill-and-settle and flow decks (pure functions of the case)
+runner    LIGGGHTS as a subprocess (LiggghtsError, LiggghtsNotFoundError)
+readers   obstacle force file, text dumps -> DataFrames and cases.sensors.ParticleView
+collision the measured restitution of every contact pair
+flume     run_grain_flume: cached settle + flow into a cases.results.ResultsFolder
+
+Imports only `cases` (and numpy, pandas, the standard library).
+"""
+from .collision import measure_restitution
+from .contact import contact_tables, size_classes, time_step
+from .deck import fill_deck, flow_deck
+from .flume import GrainFlumeRun, SettledReservoir, run_grain_flume, settle_reservoir
+from .readers import particle_view, read_dump, read_obstacle_force, read_particle_views
+from .runner import LiggghtsError, LiggghtsNotFoundError, run_liggghts
+
+__all__ = ["GrainFlumeRun", "LiggghtsError", "LiggghtsNotFoundError", "SettledReservoir",
+           "contact_tables", "fill_deck", "flow_deck", "measure_restitution", "particle_view",
+           "read_dump", "read_obstacle_force", "read_particle_views", "run_grain_flume",
+           "run_liggghts", "settle_reservoir", "size_classes", "time_step"]

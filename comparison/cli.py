@@ -1,0 +1,101 @@
+"""The `flume` command: validations, benchmarks and runs of flume-impact."""
+import argparse
+import json
+import sys
+from pathlib import Path
+
+from cases import CaseError
+
+
+def _threads(value):
+    if value:
+        import numba
+        numba.set_num_threads(min(value, numba.config.NUMBA_NUM_THREADS))
+
+
+def _emit(summary, as_json, keys):
+    for key in keys:
+        if key in summary:
+            value = summary[key]
+            print(f"{key}: {value:.6g}" if isinstance(value, float) else f"{key}: {value}")
+    if as_json:
+        print(json.dumps(summary, default=float))
+
+
+def cmd_validate_film(args):
+    from comparison.validation.film import film_case, run_film
+
+    _threads(args.threads)
+    case = film_case(args.material, args.layers, args.case)
+    if args.end_time:
+        case = case.with_run(end_time=args.end_time)
+    out = Path(args.out or f"results/film_{args.material}_{args.layers}layers")
+    result = run_film(case, out, allow_coarse=args.allow_coarse, progress=not args.quiet)
+    print(f"results folder: {out}")
+    _emit(result.summary, args.json, ["status", "flow_thickness_m", "u_plug_m_s",
+                                      "u_plug_analytic_m_s", "u_plug_rel_error",
+                                      "profile_rel_l2_error", "particles", "steps",
+                                      "simulated_time_s", "wall_time_s", "particle_steps_per_s"])
+    return 0
+
+
+def cmd_bench_sph(args):
+    from sph.benchmark import run_benchmark
+
+    _threads(args.threads)
+    summary = run_benchmark(args.particles, args.steps, measure_memory=not args.no_memory)
+    _emit(summary, args.json, ["particles", "steps", "threads", "particle_steps_per_s",
+                               "seconds_per_step", "seconds_per_step_neighbour_search",
+                               "seconds_per_step_strain_rate", "seconds_per_step_forces",
+                               "seconds_per_step_integration", "peak_rss_mb",
+                               "memory_per_particle_bytes"])
+    return 0
+
+
+def build_parser():
+    parser = argparse.ArgumentParser(prog="flume", description=__doc__)
+    sub = parser.add_subparsers(dest="command", required=True)
+
+    validate = sub.add_parser("validate", help="validations against analytic or measured data")
+    vsub = validate.add_subparsers(dest="validation", required=True)
+    film = vsub.add_parser("film", help="steady film on a 5 deg slope against Chen (1988)")
+    film.add_argument("--layers", type=int, default=26, help="particle layers across the film")
+    film.add_argument("--material", choices=["hb", "newtonian"], default="hb")
+    film.add_argument("--case", help="a film case file instead of the shipped one")
+    film.add_argument("--end-time", type=float, help="simulated time limit [s]")
+    film.add_argument("--out", help="results folder")
+    film.add_argument("--json", action="store_true", help="last stdout line: one JSON object")
+    film.add_argument("--allow-coarse", action="store_true",
+                      help="allow fewer than sph.min_layers layers across the film")
+    film.add_argument("--threads", type=int, help="numba threads")
+    film.add_argument("--quiet", action="store_true", help="no progress bar")
+    film.set_defaults(func=cmd_validate_film)
+
+    bench = sub.add_parser("bench", help="speed benchmarks (figures, never pass/fail)")
+    bsub = bench.add_subparsers(dest="benchmark", required=True)
+    sph = bsub.add_parser("sph", help="full Herschel-Bulkley SPH step on ~100,000 particles")
+    sph.add_argument("--particles", type=int, default=100_000, help="fluid particles (about)")
+    sph.add_argument("--steps", type=int, default=200, help="timed steps after warm-up")
+    sph.add_argument("--threads", type=int, help="numba threads")
+    sph.add_argument("--no-memory", action="store_true",
+                     help="skip the two-size memory measurement")
+    sph.add_argument("--json", action="store_true", help="last stdout line: one JSON object")
+    sph.set_defaults(func=cmd_bench_sph)
+    return parser
+
+
+def main(argv=None):
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    try:
+        return args.func(args)
+    except CaseError as err:
+        print(f"flume: case error: {err}", file=sys.stderr)
+        return 2
+    except RuntimeError as err:
+        print(f"flume: run failed: {err}", file=sys.stderr)
+        return 1
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,327 @@
+"""Run a grain-flume case end to end: settle (cached), flow, raw records.
+
+run_grain_flume(case, out_dir) writes a cases.results.ResultsFolder:
+
+    case.toml, versions.json (with the LIGGGHTS version)
+    dem_run.json            what was run: mode, dt, atom types and diameters,
+                            slab width, settled reservoir, LIGGGHTS loops and
+                            wall times, atom-steps/s, the bridge's own overhead
+    sensors/obstacle_force.csv  time_s, force_{x,y,z}_n, force_{x,z}_per_width_n_m,
+                            pressure_pa (only with an obstacle)
+    sensors/grains.csv      time_s, count, kinetic_energy_j (grains in the box)
+    dumps/grains_STEP.txt   text dumps (id type radius x y z vx vy vz), STEP = flow
+                            time / dt; dumps/vtk/*.vtk for ParaView;
+                            dumps/bed_grains.txt the frozen bed
+    snapshots/              particles_NNNNN.vtu/.npz + particles.pvd (x, z flume axes)
+    liggghts/               the flow deck, meshes, bed include, LIGGGHTS logs
+
+The settled reservoir is cached under a key hashing the fill deck and its bed
+include (the exact LIGGGHTS input, which holds only what the settled state
+depends on: material, slab width, seed, dt, reservoir size, fill and settle
+settings), so one settle serves every slope, obstacle and chute length.
+Deriving h, u, Fr and the like is the comparison layer's job.
+"""
+import hashlib
+import json
+import os
+import re
+import shutil
+import tempfile
+import time
+import warnings
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from cases.results import ResultsFolder, atomic_write_text
+
+from .contact import bed_atom_type, size_classes, time_step
+from .deck import (SETTLE_MARKER, FillFiles, FlowFiles, bed_include_text, check_ranks,
+                   fill_deck, flow_deck, flow_schedule, mode_of)
+from .geometry import (bed_grain_positions, bed_split_x, flow_box, reservoir_region,
+                       solid_rectangle, stl_text)
+from .readers import read_ave_time, read_dump, read_obstacle_force
+from .runner import find_liggghts, run_liggghts
+
+CACHE_ENV = "FLUME_DEM_SETTLE_CACHE"
+SETTLE_FORMAT = 1  # bump when the cached folder's layout changes
+_MARKER = re.compile(SETTLE_MARKER + r" step=(\S+) rms_speed=(\S+) grains=(\S+) "
+                     r"reservoir_grains=(\S+)")
+
+
+def default_cache_dir():
+    """Settled-restart cache folder: $FLUME_DEM_SETTLE_CACHE or ~/.cache/flume-impact/dem_settled."""
+    if os.environ.get(CACHE_ENV):
+        return Path(os.environ[CACHE_ENV])
+    return Path.home() / ".cache" / "flume-impact" / "dem_settled"
+
+
+@dataclass(frozen=True)
+class SettledReservoir:
+    """A settled reservoir: its cache folder, restart, dump and what the settle measured.
+
+    grain_count and reservoir_grain_count [count] (all mobile grains, and those in
+    reservoir_region); rms_speed [m/s] at the end; settle_time_s [s] simulated;
+    converged: rms_speed fell below dem.settle_speed before dem.settle_time_max;
+    wall_time_s [s] of the LIGGGHTS run (0 when from_cache).
+    """
+
+    key: str
+    folder: Path
+    restart_path: Path
+    dump_path: Path
+    grain_count: int
+    reservoir_grain_count: int
+    rms_speed: float
+    settle_time_s: float
+    converged: bool
+    wall_time_s: float
+    from_cache: bool
+    atom_steps_per_second: float = 0.0
+
+
+def _bed_positions(case, x_min, x_max):
+    return bed_grain_positions(case.material, case.dem.slab_width, x_min, x_max, case.dem.seed)
+
+
+def settle_inputs(case):
+    """(fill deck text, reservoir bed include text) of a case: the settle's whole input."""
+    include = bed_include_text(_bed_positions(case, 0.0, bed_split_x(case)), case.material)
+    return fill_deck(case, FillFiles()), include
+
+
+def settle_key(case):
+    """Cache key (hex) of the settled reservoir of a case."""
+    deck, include = settle_inputs(case)
+    digest = hashlib.sha256()
+    digest.update(f"settle-format-{SETTLE_FORMAT}\n".encode())
+    digest.update(deck.encode())
+    digest.update(include.encode())
+    return digest.hexdigest()[:20]
+
+
+def _settled_from_folder(key, folder, from_cache, wall_time_s=0.0, rate=0.0):
+    info = json.loads((folder / "settled.json").read_text())
+    return SettledReservoir(key=key, folder=folder, restart_path=folder / FillFiles().restart,
+                            dump_path=folder / FillFiles().settled_dump,
+                            grain_count=int(info["grain_count"]),
+                            reservoir_grain_count=int(info["reservoir_grain_count"]),
+                            rms_speed=float(info["rms_speed_m_s"]),
+                            settle_time_s=float(info["settle_time_s"]),
+                            converged=bool(info["converged"]),
+                            wall_time_s=wall_time_s if not from_cache else 0.0,
+                            from_cache=from_cache,
+                            atom_steps_per_second=rate if not from_cache else
+                            float(info.get("atom_steps_per_second", 0.0)))
+
+
+def settle_reservoir(case, cache_dir=None, timeout_s=None):
+    """The SettledReservoir of a case, from the cache or by running the fill deck (serial).
+
+    cache_dir: the cache folder (None: default_cache_dir()). A new settle is
+    built in a temporary folder and renamed into place, so concurrent runs
+    never see half a cache entry.
+    """
+    mode_of(case)
+    find_liggghts(1)
+    cache_dir = Path(cache_dir) if cache_dir is not None else default_cache_dir()
+    key = settle_key(case)
+    folder = cache_dir / key
+    if (folder / "settled.json").exists():
+        return _settled_from_folder(key, folder, from_cache=True)
+    cache_dir.mkdir(parents=True, exist_ok=True)
+    work = Path(tempfile.mkdtemp(dir=cache_dir, prefix=f".{key}."))
+    try:
+        deck, include = settle_inputs(case)
+        (work / "in.fill").write_text(deck)
+        (work / FillFiles().bed_include).write_text(include)
+        (work / "case.toml").write_text(case.to_toml())
+        run = run_liggghts("in.fill", work, ranks=1, timeout_s=timeout_s)
+        match = None
+        for match in _MARKER.finditer(run.screen_path.read_text(errors="replace")):
+            pass
+        if match is None:
+            raise RuntimeError(f"{run.screen_path}: no '{SETTLE_MARKER}' line; the fill deck "
+                               f"did not finish")
+        step, rms_speed, grains, reservoir_grains = match.groups()
+        dt = time_step(case.material, case.dem)
+        rms_speed = float(rms_speed)
+        info = {"key": key, "settle_time_s": float(step) * dt, "settle_steps": int(float(step)),
+                "rms_speed_m_s": rms_speed, "grain_count": int(float(grains)),
+                "reservoir_grain_count": int(float(reservoir_grains)),
+                "converged": rms_speed < case.dem.settle_speed,
+                "time_step_s": dt, "wall_time_s": run.wall_time_s,
+                "atom_steps_per_second": run.atom_steps_per_second,
+                "liggghts_version": run.version}
+        info.update(_settled_surface(case, work / FillFiles().settled_dump))
+        (work / "settled.json").write_text(json.dumps(info, indent=2) + "\n")
+        try:
+            os.rename(work, folder)
+        except OSError:
+            if not (folder / "settled.json").exists():
+                raise
+            shutil.rmtree(work, ignore_errors=True)  # another run settled the same key first
+            return _settled_from_folder(key, folder, from_cache=True)
+    except BaseException:
+        shutil.rmtree(work, ignore_errors=True)
+        raise
+    settled = _settled_from_folder(key, folder, from_cache=False,
+                                   wall_time_s=run.wall_time_s, rate=run.atom_steps_per_second)
+    if not settled.converged:
+        warnings.warn(f"settle of {case.name}: rms speed {settled.rms_speed:.3g} m/s still above "
+                      f"dem.settle_speed_m_s = {case.dem.settle_speed:g} after "
+                      f"{settled.settle_time_s:.3g} s (dem.settle_time_max_s); the flow starts "
+                      f"from it anyway", RuntimeWarning, stacklevel=2)
+    return settled
+
+
+def _settled_surface(case, dump_path):
+    """Fill measures of a settled dump: the mean free-surface height [m] over the
+    reservoir (mean over 2 d wide x bins of the highest grain top) and the grains'
+    volume fraction below it."""
+    atoms = read_dump(dump_path)[-1].atoms
+    d = case.material.mean_diameter
+    top = (atoms["z"] + atoms["radius"]).to_numpy()
+    bins = np.floor(atoms["x"].to_numpy() / (2.0 * d)).astype(int)
+    tops = [top[bins == b].max() for b in np.unique(bins)]
+    surface = float(np.mean(tops)) if tops else 0.0
+    volume = float(np.sum(4.0 / 3.0 * np.pi * atoms["radius"].to_numpy() ** 3))
+    fraction = volume / (surface * case.scene.reservoir_length * case.dem.slab_width) \
+        if surface > 0 else 0.0
+    return {"surface_height_m": surface, "volume_fraction": fraction}
+
+
+@dataclass
+class GrainFlumeRun:
+    """Paths and records of a finished grain-flume run (see the module docstring)."""
+
+    results: ResultsFolder
+    mode: str
+    settled: SettledReservoir
+    flow_log: Path
+    force_csv: Path | None
+    grains_csv: Path
+    dump_paths: list = field(default_factory=list)
+    snapshot_times_s: list = field(default_factory=list)
+    record: dict = field(default_factory=dict)
+
+
+def _write_flow_inputs(case, work, settled, ranks):
+    """The flow deck and its inputs in `work`; returns the FlowFiles used."""
+    files = FlowFiles(dump_pattern="../dumps/grains_*.txt", vtk_pattern="../dumps/vtk/grains_*.vtk",
+                      bed_dump="../dumps/bed_grains.txt")
+    (work / "meshes").mkdir(parents=True, exist_ok=True)
+    (work.parent / "dumps" / "vtk").mkdir(parents=True, exist_ok=True)
+    restart_link = work / files.restart
+    if restart_link.is_symlink() or restart_link.exists():
+        restart_link.unlink()
+    try:
+        restart_link.symlink_to(settled.restart_path.resolve())
+    except OSError:
+        shutil.copyfile(settled.restart_path, restart_link)
+    width = case.dem.slab_width
+    (work / files.gate_stl).write_text(stl_text("gate", solid_rectangle(case, "gate"), width))
+    obstacle = solid_rectangle(case, "obstacle")
+    if obstacle is not None:
+        (work / files.obstacle_stl).write_text(stl_text("obstacle", obstacle, width))
+    chute = _bed_positions(case, bed_split_x(case), flow_box(case).x_hi)
+    (work / files.bed_include).write_text(bed_include_text(chute, case.material))
+    (work / "in.flow").write_text(flow_deck(case, settled.reservoir_grain_count, files, ranks))
+    return files
+
+
+def _dump_step(path):
+    match = re.search(r"grains_(\d+)\.txt$", path.name)
+    return int(match.group(1)) if match else -1
+
+
+def run_grain_flume(case, out_dir, ranks=None, cache_dir=None, timeout_s=None,
+                    write_snapshots=True):
+    """Settle (cached) and run the flow of a grain-flume case into ResultsFolder(out_dir).
+
+    ranks: MPI ranks of the flow run across the slab width (None: case.dem.ranks);
+    cache_dir: settled-restart cache (None: default_cache_dir()); timeout_s: wall
+    limit [s] of each LIGGGHTS run; write_snapshots: also convert each text dump
+    into snapshots/ (VTU + NPZ). Returns a GrainFlumeRun.
+    """
+    started = time.perf_counter()
+    mode = mode_of(case)
+    ranks = case.dem.ranks if ranks is None else int(ranks)
+    check_ranks(case, ranks)
+    find_liggghts(ranks)  # fail before any work when LIGGGHTS (or mpirun) is missing
+    results = ResultsFolder(out_dir)
+    results.write_case(case)
+    results.write_versions()
+    settled = settle_reservoir(case, cache_dir=cache_dir, timeout_s=timeout_s)
+    work = results.path / "liggghts"
+    work.mkdir(exist_ok=True)
+    # Dumps of an earlier run in the same folder would mix with this run's.
+    for pattern in ("dumps/grains_*.txt", "dumps/vtk/grains_*.vtk"):
+        for stale in results.path.glob(pattern):
+            stale.unlink()
+    files = _write_flow_inputs(case, work, settled, ranks)
+    for stale in (work / files.force_file, work / files.grains_file):
+        if stale.exists():
+            stale.unlink()
+    flow = run_liggghts("in.flow", work, ranks=ranks, timeout_s=timeout_s)
+    schedule = flow_schedule(case)
+    dt = schedule.time_step_s
+    force_csv = None
+    obstacle = solid_rectangle(case, "obstacle")
+    if obstacle is not None:
+        force = read_obstacle_force(work / files.force_file, case.dem.slab_width, obstacle.height)
+        series = results.add_series("obstacle_force", [c for c in force.columns if c != "time_s"])
+        series.restore(force.to_numpy().tolist())
+        force_csv = series.path
+    grains = read_ave_time(work / files.grains_file)
+    count_series = results.add_series("grains", ["count", "kinetic_energy_j"])
+    count_series.restore(grains.iloc[:, 1:4].to_numpy().tolist())
+    results.flush_series()
+    dump_paths = sorted((results.path / "dumps").glob("grains_*.txt"), key=_dump_step)
+    snapshot_times = []
+    bed = bed_atom_type(case.material)
+    for index, path in enumerate(dump_paths):
+        step = _dump_step(path)
+        snapshot_times.append(step * dt)
+        if write_snapshots:
+            atoms = read_dump(path)[0].atoms
+            atoms = atoms[atoms["type"] != bed]
+            results.write_snapshot(index, step * dt, {
+                "x": atoms["x"].to_numpy(), "z": atoms["z"].to_numpy(),
+                "y": atoms["y"].to_numpy(), "u": atoms["vx"].to_numpy(),
+                "v": atoms["vy"].to_numpy(), "w": atoms["vz"].to_numpy(),
+                "radius": atoms["radius"].to_numpy(), "atom_type": atoms["type"].to_numpy(),
+                "id": atoms["id"].to_numpy()})
+    liggghts_wall = flow.wall_time_s + settled.wall_time_s
+    total_wall = time.perf_counter() - started
+    record = {
+        "mode": mode, "ranks": ranks, "time_step_s": dt, "slab_width_m": case.dem.slab_width,
+        "flow_steps": schedule.total_steps, "sample_steps": schedule.sample_steps,
+        "snapshot_steps": schedule.snapshot_steps,
+        "refill_steps": schedule.refill_steps if mode == "steady" else None,
+        "atom_types": {str(c.atom_type): {"diameter_m": c.diameter,
+                                          "number_fraction": c.number_fraction}
+                       for c in size_classes(case.material)},
+        "bed_atom_type": bed, "bed_grain_diameter_m": case.material.mean_diameter,
+        "obstacle_height_m": obstacle.height if obstacle is not None else None,
+        "reservoir_region_m": vars(reservoir_region(case)),
+        "settled": {"key": settled.key, "folder": str(settled.folder),
+                    "from_cache": settled.from_cache, "grain_count": settled.grain_count,
+                    "reservoir_grain_count": settled.reservoir_grain_count,
+                    "rms_speed_m_s": settled.rms_speed, "settle_time_s": settled.settle_time_s,
+                    "converged": settled.converged, "wall_time_s": settled.wall_time_s},
+        "flow": {"wall_time_s": flow.wall_time_s, "loop_seconds": flow.loop_seconds,
+                 "atom_steps": flow.atom_steps,
+                 "atom_steps_per_second": flow.atom_steps_per_second,
+                 "warnings": list(flow.warnings), "command": list(flow.command)},
+        "liggghts_version": flow.version,
+        "total_wall_time_s": total_wall,
+        "bridge_overhead_s": total_wall - liggghts_wall,
+    }
+    results.write_json("dem_run.json", record)
+    results.write_versions({"liggghts": flow.version})
+    atomic_write_text(results.path / "liggghts" / "settled_key.txt", settled.key + "\n")
+    return GrainFlumeRun(results=results, mode=mode, settled=settled, flow_log=flow.screen_path,
+                         force_csv=force_csv, grains_csv=count_series.path, dump_paths=dump_paths,
+                         snapshot_times_s=snapshot_times, record=record)

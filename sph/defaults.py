@@ -1,0 +1,48 @@
+"""Scene-derived defaults of the speed of sound and the viscosity ceiling, with reasons."""
+import math
+from dataclasses import dataclass
+
+from .rheology import herschel_bulkley_viscosity
+
+GRAVITY = 9.81
+
+
+@dataclass(frozen=True)
+class Choice:
+    """A chosen value [SI] and the sentence that says why."""
+
+    value: float
+    reason: str
+
+
+def sound_speed(case):
+    """c [m/s]: the case's value, else ten times the larger of the expected flow speed
+    and sqrt(g h) of the deepest fluid (a fluid at rest still carries waves), so that
+    density varies by about 1 % (Mach^2)."""
+    if case.sph.sound_speed is not None:
+        return Choice(case.sph.sound_speed, "set in the case (sph.sound_speed_m_s)")
+    speed = case.scene.expected_speed(case.material)
+    wave = math.sqrt(GRAVITY * case.scene.deepest_fluid())
+    value = 10.0 * max(speed, wave)
+    value = math.ceil(value * 10.0) / 10.0
+    which = "expected flow speed" if speed >= wave else "sqrt(g h) of the deepest fluid"
+    return Choice(value, f"10 x {which} ({max(speed, wave):.3g} m/s): density varies ~1 %")
+
+
+def viscosity_max(case):
+    """eta_max [Pa s]: the case's value, else the apparent viscosity at the shear rate
+    gamma_c = accuracy * u/h (u the expected speed, h the deepest fluid): the
+    regularisation then misrepresents only shear rates below `regularisation_accuracy`
+    (1 % by default) of the flow's mean shear rate. A Newtonian fluid has no ceiling."""
+    material = case.material
+    if case.sph.viscosity_max is not None:
+        return Choice(case.sph.viscosity_max, "set in the case (sph.viscosity_max_pa_s)")
+    if material.newtonian:
+        return Choice(math.inf, "Newtonian fluid: no ceiling needed")
+    accuracy = case.sph.regularisation_accuracy
+    mean_shear = case.scene.expected_speed(material) / case.scene.deepest_fluid()
+    critical = accuracy * mean_shear
+    eta, _ = herschel_bulkley_viscosity(critical, material.yield_stress, material.consistency,
+                                        material.flow_index, math.inf)
+    return Choice(eta, f"apparent viscosity at {critical:.3g} 1/s = {accuracy:g} x the mean "
+                       f"shear rate u/h = {mean_shear:.3g} 1/s (yield stress represented above it)")

@@ -1,0 +1,199 @@
+"""Predictor-corrector time integration with the adaptive time step (physics.md section 3).
+
+One force evaluation per step, the previous step's rates reused:
+u* = u + a dt; x_new = x + (u* + u) dt / 2; rho* = rho + D dt (erratum: dt);
+evaluate a_new, D_new at (x_new, u*, rho*);
+u_new = u* + (a_new - a) dt / 2; rho_new = rho* + (D_new - D) dt / 2.
+dt = factor * min(h/c, rho h^2/eta, sqrt(h/|a|), rho/|D|) (erratum: rho/|D|).
+
+The whole step loop runs inside numba between two sensor samples, so Python
+costs nothing per step.
+"""
+import collections
+import math
+
+import numba
+import numpy as np
+
+from .interactions import (FLUID, equation_of_state, extrapolate_boundary_flow,
+                           extrapolate_boundary_stress, filter_density, momentum_and_continuity,
+                           strain_rate_and_stress, time_step_limits)
+from .neighbours import build_verlet_list, max_displacement_sq, minimum_image
+
+# The particle arrays, one namedtuple so kernels take one argument.
+Particles = collections.namedtuple("Particles", [
+    "x", "z", "u", "w", "rho", "p", "mass", "kind", "normal_x", "normal_z", "slip",
+    "ax", "az", "drho", "eps_xx", "eps_zz", "eps_xz", "tau_xx", "tau_zz", "tau_xz",
+    "viscosity", "capped", "x_ref", "z_ref", "shepard_sum", "scratch", "u_old", "w_old",
+    "ax_old", "az_old", "drho_old", "fluid_idx", "boundary_idx"])
+
+# Scalars of the numerical model, in SI units.
+Parameters = collections.namedtuple("Parameters", [
+    "rho0", "c", "h", "gx", "gz", "period", "yield_stress", "consistency", "flow_index",
+    "viscosity_max", "density_diffusion", "artificial_viscosity", "time_step_factor",
+    "filter_period", "filter_kind", "list_radius", "box_x_min", "box_z_min", "box_x_max",
+    "box_z_max", "dt_min", "viscous_laplacian"])
+
+FILTER_NONE, FILTER_SHEPARD, FILTER_MEAN = 0, 1, 2
+
+STATUS_OK, STATUS_NOT_FINITE, STATUS_DT_COLLAPSE, STATUS_MAX_STEPS = 0, 1, 2, 3
+STATUS_NAMES = ("ok", "non-finite value", "time-step collapse", "step limit")
+
+# counters of run-quality diagnostics accumulated by advance()
+COUNTER_NAMES = ("steps", "acoustic", "viscous", "force", "density-rate", "list_builds",
+                 "capped_particle_steps", "fluid_particle_steps")
+
+
+@numba.njit(cache=True)
+def evaluate_rates(pa, prm, nbr_start, nbr, pair_factor):
+    """All rates at the current positions, velocities and densities (see interactions)."""
+    equation_of_state(pa.rho, pa.p, pa.fluid_idx, prm.rho0, prm.c)
+    extrapolate_boundary_flow(pa.x, pa.z, pa.u, pa.w, pa.rho, pa.p, pa.kind, pa.normal_x,
+                              pa.normal_z, pa.slip, nbr_start, nbr, pa.boundary_idx, prm.h,
+                              prm.period, prm.rho0, prm.c, prm.gx, prm.gz, pa.shepard_sum)
+    strain_rate_and_stress(pa.x, pa.z, pa.u, pa.w, pa.rho, pa.mass, nbr_start, nbr,
+                           pa.fluid_idx, prm.h, prm.period, prm.yield_stress, prm.consistency,
+                           prm.flow_index, prm.viscosity_max, pair_factor, pa.eps_xx, pa.eps_zz,
+                           pa.eps_xz, pa.tau_xx, pa.tau_zz, pa.tau_xz, pa.viscosity, pa.capped)
+    extrapolate_boundary_stress(pa.x, pa.z, pa.kind, nbr_start, nbr, pa.boundary_idx, prm.h,
+                                prm.period, pa.shepard_sum, pa.tau_xx, pa.tau_zz, pa.tau_xz,
+                                pa.viscosity)
+    momentum_and_continuity(pa.x, pa.z, pa.u, pa.w, pa.rho, pa.p, pa.mass, pa.kind, nbr_start,
+                            nbr, pa.fluid_idx, prm.h, prm.period, prm.rho0, prm.c, prm.gx,
+                            prm.gz, prm.density_diffusion, prm.artificial_viscosity,
+                            pair_factor, pa.tau_xx, pa.tau_zz, pa.tau_xz, pa.viscosity,
+                            prm.viscous_laplacian, pa.ax, pa.az, pa.drho)
+
+
+@numba.njit(cache=True)
+def rebuild_list(pa, prm):
+    """New Verlet list at the current positions; the displacement reference is reset."""
+    start, nbr = build_verlet_list(pa.x, pa.z, prm.list_radius, prm.box_x_min, prm.box_z_min,
+                                   prm.box_x_max, prm.box_z_max, prm.period)
+    pa.x_ref[:] = pa.x
+    pa.z_ref[:] = pa.z
+    return start, nbr, np.zeros(nbr.shape[0], dtype=np.float64)
+
+
+@numba.njit(cache=True)
+def next_time_step(pa, prm, counters):
+    """dt [s] from the four limits; counts which one binds."""
+    limits = time_step_limits(pa.rho, pa.viscosity, pa.ax, pa.az, pa.drho, pa.fluid_idx,
+                              prm.h, prm.c)
+    best = 0
+    for k in range(1, 4):
+        if limits[k] < limits[best] or limits[k] != limits[k]:
+            best = k
+    counters[1 + best] += 1
+    return prm.time_step_factor * limits[best]
+
+
+@numba.njit(cache=True, parallel=True)
+def _predict_arrays(x, z, u, w, rho, ax, az, drho, u_old, w_old, ax_old, az_old, drho_old,
+                    fluid_idx, dt, period, box_x_min, box_x_max):
+    half = 0.5 * dt
+    for a in numba.prange(fluid_idx.shape[0]):
+        i = fluid_idx[a]
+        u_old[i] = u[i]
+        w_old[i] = w[i]
+        ax_old[i] = ax[i]
+        az_old[i] = az[i]
+        drho_old[i] = drho[i]
+        u[i] = u_old[i] + ax[i] * dt
+        w[i] = w_old[i] + az[i] * dt
+        x[i] = x[i] + (u[i] + u_old[i]) * half
+        z[i] = z[i] + (w[i] + w_old[i]) * half
+        rho[i] = rho[i] + drho[i] * dt
+        if period > 0.0:
+            if x[i] >= box_x_max:
+                x[i] -= period
+            elif x[i] < box_x_min:
+                x[i] += period
+
+
+@numba.njit(cache=True, parallel=True)
+def _correct_arrays(u, w, rho, ax, az, drho, ax_old, az_old, drho_old, fluid_idx, dt):
+    half = 0.5 * dt
+    for a in numba.prange(fluid_idx.shape[0]):
+        i = fluid_idx[a]
+        u[i] = u[i] + (ax[i] - ax_old[i]) * half
+        w[i] = w[i] + (az[i] - az_old[i]) * half
+        rho[i] = rho[i] + (drho[i] - drho_old[i]) * half
+
+
+@numba.njit(cache=True)
+def _predict(pa, prm, dt):
+    """Predictor: u* = u + a dt, x += (u* + u) dt/2, rho* = rho + D dt (fluid only)."""
+    _predict_arrays(pa.x, pa.z, pa.u, pa.w, pa.rho, pa.ax, pa.az, pa.drho, pa.u_old, pa.w_old,
+                    pa.ax_old, pa.az_old, pa.drho_old, pa.fluid_idx, dt, prm.period,
+                    prm.box_x_min, prm.box_x_max)
+
+
+@numba.njit(cache=True)
+def _correct(pa, dt):
+    """Corrector: u = u* + (a_new - a) dt/2, rho = rho* + (D_new - D) dt/2."""
+    _correct_arrays(pa.u, pa.w, pa.rho, pa.ax, pa.az, pa.drho, pa.ax_old, pa.az_old,
+                    pa.drho_old, pa.fluid_idx, dt)
+
+
+@numba.njit(cache=True)
+def _first_bad_particle(pa):
+    for a in range(pa.fluid_idx.shape[0]):
+        i = pa.fluid_idx[a]
+        v = pa.x[i] + pa.z[i] + pa.u[i] + pa.w[i] + pa.rho[i]
+        if not math.isfinite(v):
+            return i
+    return -1
+
+
+@numba.njit(cache=True)
+def _capped_count(pa):
+    n = 0
+    for a in range(pa.fluid_idx.shape[0]):
+        if pa.capped[pa.fluid_idx[a]]:
+            n += 1
+    return n
+
+
+@numba.njit(cache=True)
+def advance(pa, prm, nbr_start, nbr, pair_factor, time, dt, t_end, max_steps, step_count,
+            counters):
+    """Step from `time` to `t_end` [s] (the last step shortened to land on it).
+
+    Returns (time, dt_next, step_count, status, bad_particle, nbr_start, nbr,
+    pair_factor); status is one of STATUS_*. `step_count` is the run's total,
+    which schedules the density filter; counters accumulate COUNTER_NAMES.
+    """
+    half_skin_sq = (0.5 * (prm.list_radius - 2.0 * prm.h)) ** 2
+    steps_here = 0
+    while time < t_end:
+        if steps_here >= max_steps:
+            return time, dt, step_count, STATUS_MAX_STEPS, -1, nbr_start, nbr, pair_factor
+        step = min(dt, t_end - time)
+        # land on t_end with one full step rather than a sliver after it
+        if t_end - time - step < 0.05 * dt:
+            step = t_end - time
+        _predict(pa, prm, step)
+        if max_displacement_sq(pa.x, pa.z, pa.x_ref, pa.z_ref, prm.period) > half_skin_sq:
+            nbr_start, nbr, pair_factor = rebuild_list(pa, prm)
+            counters[5] += 1
+        evaluate_rates(pa, prm, nbr_start, nbr, pair_factor)
+        _correct(pa, step)
+        step_count += 1
+        steps_here += 1
+        counters[0] += 1
+        if prm.filter_kind != FILTER_NONE and step_count % prm.filter_period == 0:
+            filter_density(pa.x, pa.z, pa.rho, pa.mass, pa.kind, nbr_start, nbr, pa.fluid_idx,
+                           prm.h, prm.period, prm.rho0, prm.c, prm.gx, prm.gz,
+                           prm.filter_kind == FILTER_SHEPARD, pa.scratch)
+        time = time + step if t_end - time - step > 0.0 else t_end
+        counters[6] += _capped_count(pa)
+        counters[7] += pa.fluid_idx.shape[0]
+        dt = next_time_step(pa, prm, counters)
+        if not math.isfinite(dt):
+            return time, dt, step_count, STATUS_NOT_FINITE, _first_bad_particle(pa), nbr_start, \
+                nbr, pair_factor
+        if dt < prm.dt_min:
+            return time, dt, step_count, STATUS_DT_COLLAPSE, _first_bad_particle(pa), \
+                nbr_start, nbr, pair_factor
+    return time, dt, step_count, STATUS_OK, -1, nbr_start, nbr, pair_factor

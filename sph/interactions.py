@@ -1,0 +1,350 @@
+"""The SPH pair sweeps (physics.md section 3), as numba kernels over arrays.
+
+Conventions (PySPH's): i the particle, j a neighbour, dx = x_i - x_j, F_ij the
+kernel gradient factor with grad_i W_ij = F_ij (dx, dz). Particle kinds:
+FLUID = 0, BOUNDARY = 1. Arrays hold fluid and boundary particles together;
+boundary particles carry the extrapolated (virtual) velocity, pressure, density
+and deviatoric stress that the fluid sees (Adami, Hu & Adams 2012), one value
+per particle per evaluation.
+
+Order of one evaluation (evaluate_rates): equation of state -> boundary
+velocity and pressure from the fluid -> strain rate, viscosity and stress of
+the fluid -> boundary stress from the fluid -> momentum and continuity.
+"""
+import math
+
+import numba
+import numpy as np
+
+from .kernel import KERNEL_SUPPORT, kernel_gradient_factor, kernel_value
+from .neighbours import minimum_image
+from .rheology import herschel_bulkley_viscosity
+
+FLUID = 0
+BOUNDARY = 1
+NO_SLIP = 0
+FREE_SLIP = 1
+
+# indices of the time-step limits, in the order physics.md lists them
+LIMIT_ACOUSTIC, LIMIT_VISCOUS, LIMIT_FORCE, LIMIT_DENSITY_RATE = 0, 1, 2, 3
+LIMIT_NAMES = ("acoustic", "viscous", "force", "density-rate")
+
+
+@numba.njit(cache=True, parallel=True)
+def equation_of_state(rho, p, fluid_idx, rho0, c):
+    """P = c^2 (rho - rho0) [Pa] for the fluid particles."""
+    c2 = c * c
+    for a in numba.prange(fluid_idx.shape[0]):
+        i = fluid_idx[a]
+        p[i] = c2 * (rho[i] - rho0)
+
+
+@numba.njit(cache=True, parallel=True)
+def extrapolate_boundary_flow(x, z, u, w, rho, p, kind, normal_x, normal_z, slip,
+                              nbr_start, nbr, boundary_idx, h, period, rho0, c, gx, gz,
+                              shepard_sum):
+    """Boundary velocity, pressure and density from the fluid around each wall particle.
+
+    u_k = 2 u_wall - u~ (no-slip: both components reversed) or u~ - 2 (u~.n) n
+    (free-slip: tangential kept), u~ the Shepard average of the fluid velocity;
+    P_k = (sum P_j W + g . sum rho_j (x_k - x_j) W) / sum W (continuous hydrostatic
+    gradient, the corrected form of physics.md), rho_k = rho0 + P_k / c^2.
+    The walls are at rest. shepard_sum[k] keeps sum W for the stress pass.
+    """
+    support = KERNEL_SUPPORT * h
+    for a in numba.prange(boundary_idx.shape[0]):
+        k = boundary_idx[a]
+        sw = 0.0
+        su = 0.0
+        sv = 0.0
+        sp = 0.0
+        srx = 0.0
+        srz = 0.0
+        for q in range(nbr_start[k], nbr_start[k + 1]):
+            j = nbr[q]
+            if kind[j] != FLUID:
+                continue
+            dx = minimum_image(x[k] - x[j], period)
+            dz = z[k] - z[j]
+            r = math.sqrt(dx * dx + dz * dz)
+            if r >= support:
+                continue
+            wk = kernel_value(r, h)
+            sw += wk
+            su += u[j] * wk
+            sv += w[j] * wk
+            sp += p[j] * wk
+            srx += rho[j] * dx * wk
+            srz += rho[j] * dz * wk
+        shepard_sum[k] = sw
+        if sw > 0.0:
+            ut = su / sw
+            wt = sv / sw
+            if slip[k] == NO_SLIP:
+                u[k] = -ut
+                w[k] = -wt
+            else:
+                un = ut * normal_x[k] + wt * normal_z[k]
+                u[k] = ut - 2.0 * un * normal_x[k]
+                w[k] = wt - 2.0 * un * normal_z[k]
+            p[k] = (sp + gx * srx + gz * srz) / sw
+            rho[k] = rho0 + p[k] / (c * c)
+        else:
+            u[k] = 0.0
+            w[k] = 0.0
+            p[k] = 0.0
+            rho[k] = rho0
+
+
+@numba.njit(cache=True, parallel=True)
+def strain_rate_and_stress(x, z, u, w, rho, mass, nbr_start, nbr, fluid_idx, h, period,
+                           yield_stress, consistency, flow_index, viscosity_max,
+                           pair_factor, eps_xx, eps_zz, eps_xz, tau_xx, tau_zz, tau_xz,
+                           viscosity, capped):
+    """Strain rate, Herschel-Bulkley viscosity and deviatoric stress of each fluid particle.
+
+    eps_i = -1/2 sum_j (m_j / rho_i) [(u_i - u_j) (x) grad_i W_ij + transpose];
+    gamma_dot = sqrt(2 tr(eps^2)); tau = 2 min(eta_app, eta_max) eps.
+    Stores F_ij per list entry in pair_factor (0 beyond the support) for the
+    momentum pass, which sees the same positions.
+    """
+    support = KERNEL_SUPPORT * h
+    for a in numba.prange(fluid_idx.shape[0]):
+        i = fluid_idx[a]
+        xi = x[i]
+        zi = z[i]
+        ui = u[i]
+        wi = w[i]
+        exx = 0.0
+        ezz = 0.0
+        exz = 0.0
+        for q in range(nbr_start[i], nbr_start[i + 1]):
+            j = nbr[q]
+            dx = minimum_image(xi - x[j], period)
+            dz = zi - z[j]
+            r = math.sqrt(dx * dx + dz * dz)
+            if r >= support:
+                pair_factor[q] = 0.0
+                continue
+            f = kernel_gradient_factor(r, h)
+            pair_factor[q] = f
+            vj = mass[j] * f
+            du = ui - u[j]
+            dw = wi - w[j]
+            exx += vj * du * dx
+            ezz += vj * dw * dz
+            exz += vj * (du * dz + dw * dx)
+        inv_rho = 1.0 / rho[i]
+        exx = -exx * inv_rho
+        ezz = -ezz * inv_rho
+        exz = -0.5 * exz * inv_rho
+        eps_xx[i] = exx
+        eps_zz[i] = ezz
+        eps_xz[i] = exz
+        shear_rate = math.sqrt(2.0 * (exx * exx + ezz * ezz + 2.0 * exz * exz))
+        eta, is_capped = herschel_bulkley_viscosity(shear_rate, yield_stress, consistency,
+                                                    flow_index, viscosity_max)
+        viscosity[i] = eta
+        capped[i] = is_capped
+        tau_xx[i] = 2.0 * eta * exx
+        tau_zz[i] = 2.0 * eta * ezz
+        tau_xz[i] = 2.0 * eta * exz
+
+
+@numba.njit(cache=True, parallel=True)
+def extrapolate_boundary_stress(x, z, kind, nbr_start, nbr, boundary_idx, h, period,
+                                shepard_sum, tau_xx, tau_zz, tau_xz, viscosity):
+    """Boundary deviatoric stress and viscosity: Shepard averages of the surrounding fluid's.
+
+    Without it (tau_k = 0) the wall under-resists shear and a film runs far too
+    fast (physics.md section 3).
+    """
+    support = KERNEL_SUPPORT * h
+    for a in numba.prange(boundary_idx.shape[0]):
+        k = boundary_idx[a]
+        sw = shepard_sum[k]
+        if sw <= 0.0:
+            tau_xx[k] = 0.0
+            tau_zz[k] = 0.0
+            tau_xz[k] = 0.0
+            viscosity[k] = 0.0
+            continue
+        sxx = 0.0
+        szz = 0.0
+        sxz = 0.0
+        seta = 0.0
+        for q in range(nbr_start[k], nbr_start[k + 1]):
+            j = nbr[q]
+            if kind[j] != FLUID:
+                continue
+            dx = minimum_image(x[k] - x[j], period)
+            dz = z[k] - z[j]
+            r = math.sqrt(dx * dx + dz * dz)
+            if r >= support:
+                continue
+            wk = kernel_value(r, h)
+            sxx += tau_xx[j] * wk
+            szz += tau_zz[j] * wk
+            sxz += tau_xz[j] * wk
+            seta += viscosity[j] * wk
+        viscosity[k] = seta / sw
+        tau_xx[k] = sxx / sw
+        tau_zz[k] = szz / sw
+        tau_xz[k] = sxz / sw
+
+
+@numba.njit(cache=True, parallel=True)
+def momentum_and_continuity(x, z, u, w, rho, p, mass, kind, nbr_start, nbr, fluid_idx, h,
+                            period, rho0, c, gx, gz, density_diffusion, artificial_viscosity,
+                            pair_factor, tau_xx, tau_zz, tau_xz, viscosity, viscous_laplacian,
+                            ax, az, drho):
+    """Accelerations [m/s^2] and density rates [kg/m3/s] of the fluid particles.
+
+    du_i/dt = sum_j m_j [-(P_i/rho_i^2 + P_j/rho_j^2) grad_i W + (tau_i/rho_i^2 +
+    tau_j/rho_j^2) . grad_i W] + g;
+    drho_i/dt = sum_j m_j (u_i - u_j) . grad_i W + delta h c sum_j (m_j/rho_j)
+    2 (rho_ij - rho_ij^H) F_ij, the delta-SPH diffusion (Molteni & Colagrossi 2009)
+    over fluid pairs, on the density minus its hydrostatic part
+    rho_ij^H = rho0 g . (x_i - x_j) / c^2 (Antuono et al. 2012) so that it does
+    not diffuse the hydrostatic gradient. With F_ij < 0 the term has the sign of
+    -(rho_i - rho_j): it smooths (tested by a decay test). Optional Monaghan
+    artificial viscosity alpha (0 by default, the source's choice).
+
+    viscous_laplacian selects the viscous operator: False, the stress divergence
+    above (physics.md's form, a double first derivative that leaves the odd-even
+    particle mode undamped); True, Morris et al. (1997)'s Laplacian with the pair
+    viscosity eta_i + eta_j of the Herschel-Bulkley law,
+    sum_j m_j (eta_i + eta_j) / (rho_i rho_j) F_ij r^2 / (r^2 + 0.01 h^2) (u_i - u_j),
+    which equals div(eta grad u) in shear flows and damps that mode.
+    """
+    diffusion = 2.0 * density_diffusion * h * c
+    c2 = c * c
+    for a in numba.prange(fluid_idx.shape[0]):
+        i = fluid_idx[a]
+        xi = x[i]
+        zi = z[i]
+        ui = u[i]
+        wi = w[i]
+        rhoi = rho[i]
+        inv_rho2_i = 1.0 / (rhoi * rhoi)
+        pi_term = p[i] * inv_rho2_i
+        txx_i = tau_xx[i] * inv_rho2_i
+        tzz_i = tau_zz[i] * inv_rho2_i
+        txz_i = tau_xz[i] * inv_rho2_i
+        acc_x = 0.0
+        acc_z = 0.0
+        rate = 0.0
+        for q in range(nbr_start[i], nbr_start[i + 1]):
+            f = pair_factor[q]
+            if f == 0.0:
+                continue
+            j = nbr[q]
+            dx = minimum_image(xi - x[j], period)
+            dz = zi - z[j]
+            gradx = f * dx
+            gradz = f * dz
+            rhoj = rho[j]
+            inv_rho2_j = 1.0 / (rhoj * rhoj)
+            mj = mass[j]
+            pij = pi_term + p[j] * inv_rho2_j
+            sxx = txx_i + tau_xx[j] * inv_rho2_j
+            szz = tzz_i + tau_zz[j] * inv_rho2_j
+            sxz = txz_i + tau_xz[j] * inv_rho2_j
+            du = ui - u[j]
+            dw = wi - w[j]
+            if viscous_laplacian:
+                r2 = dx * dx + dz * dz
+                lap = (viscosity[i] + viscosity[j]) / (rhoi * rhoj) * f * r2 / (r2 + 0.01 * h * h)
+                fx = -pij * gradx + lap * du
+                fz = -pij * gradz + lap * dw
+            else:
+                fx = -pij * gradx + sxx * gradx + sxz * gradz
+                fz = -pij * gradz + sxz * gradx + szz * gradz
+            if artificial_viscosity > 0.0:
+                approach = du * dx + dw * dz
+                if approach < 0.0:
+                    mu = h * approach / (dx * dx + dz * dz + 0.01 * h * h)
+                    visc = -artificial_viscosity * c * mu / (0.5 * (rhoi + rhoj))
+                    fx -= visc * gradx
+                    fz -= visc * gradz
+            acc_x += mj * fx
+            acc_z += mj * fz
+            rate += mj * (du * gradx + dw * gradz)
+            if diffusion > 0.0 and kind[j] == FLUID:
+                hydro = rho0 * (gx * dx + gz * dz) / c2
+                rate += diffusion * (mj / rhoj) * (rhoi - rhoj - hydro) * f
+        ax[i] = acc_x + gx
+        az[i] = acc_z + gz
+        drho[i] = rate
+
+
+@numba.njit(cache=True, parallel=True)
+def filter_density(x, z, rho, mass, kind, nbr_start, nbr, fluid_idx, h, period, rho0, c,
+                   gx, gz, shepard, scratch):
+    """Density filter of the fluid: Shepard (shepard=True) or plain mean over 2 h.
+
+    Each neighbour's density is first moved hydrostatically to particle i's
+    depth (rho_j + rho0 g.(x_i - x_j)/c^2), so a fluid at rest keeps its
+    hydrostatic gradient instead of being biased where the support is cut by
+    the free surface or a wall. Itself included, fluid neighbours only.
+    """
+    support = KERNEL_SUPPORT * h
+    w0 = kernel_value(0.0, h)
+    c2 = c * c
+    for a in numba.prange(fluid_idx.shape[0]):
+        i = fluid_idx[a]
+        if shepard:
+            vol = mass[i] / rho[i] * w0
+            num = mass[i] * w0
+        else:
+            vol = 1.0
+            num = rho[i]
+        for q in range(nbr_start[i], nbr_start[i + 1]):
+            j = nbr[q]
+            if kind[j] != FLUID:
+                continue
+            dx = minimum_image(x[i] - x[j], period)
+            dz = z[i] - z[j]
+            r = math.sqrt(dx * dx + dz * dz)
+            if r >= support:
+                continue
+            shifted = rho[j] + rho0 * (gx * dx + gz * dz) / c2
+            if shepard:
+                vj = mass[j] / rho[j] * kernel_value(r, h)
+                vol += vj
+                num += vj * shifted
+            else:
+                vol += 1.0
+                num += shifted
+        scratch[i] = num / vol
+    for a in numba.prange(fluid_idx.shape[0]):
+        i = fluid_idx[a]
+        rho[i] = scratch[i]
+
+
+@numba.njit(cache=True, parallel=True)
+def time_step_limits(rho, viscosity, ax, az, drho, fluid_idx, h, c):
+    """The four limits of physics.md [s], before the factor: h/c, min rho h^2/eta,
+    min sqrt(h/|a|), min rho/|D| (the corrected form). NaN anywhere gives NaN."""
+    visc = np.inf
+    force = np.inf
+    rate = np.inf
+    bad = 0
+    for a in numba.prange(fluid_idx.shape[0]):
+        i = fluid_idx[a]
+        v = rho[i] * h * h / viscosity[i] if viscosity[i] > 0.0 else np.inf
+        acc = math.sqrt(ax[i] * ax[i] + az[i] * az[i])
+        f = math.sqrt(h / acc) if acc > 0.0 else np.inf
+        d = abs(drho[i])
+        r = rho[i] / d if d > 0.0 else np.inf
+        if not (math.isfinite(acc) and math.isfinite(d) and math.isfinite(rho[i])):
+            bad += 1
+        visc = min(visc, v)
+        force = min(force, f)
+        rate = min(rate, r)
+    out = np.empty(4)
+    out[LIMIT_ACOUSTIC] = h / c
+    out[LIMIT_VISCOUS] = visc
+    out[LIMIT_FORCE] = force if bad == 0 else np.nan
+    out[LIMIT_DENSITY_RATE] = rate
+    return out

@@ -1,0 +1,232 @@
+"""The SPH model: particle arrays plus parameters, able to step on its own.
+
+`Model.from_case` builds the particles of the case's scene and derives the
+numerics it leaves open (speed of sound, viscosity ceiling); `step` and
+`advance_to` move it on. The run loop around it (sensors, writers, stop
+criteria, checkpoints) lives in sph.simulation.
+"""
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from cases import CaseError
+from cases.sensors import ParticleView
+
+from . import defaults
+from .integrator import (COUNTER_NAMES, FILTER_MEAN, FILTER_NONE, FILTER_SHEPARD, STATUS_NAMES,
+                         STATUS_OK, Parameters, Particles, advance, evaluate_rates, next_time_step,
+                         rebuild_list)
+from .interactions import BOUNDARY, FLUID, LIMIT_NAMES
+from .kernel import KERNEL_SUPPORT
+from .neighbours import spatial_order
+from .particles import boundary_rows, build_particles
+
+FILTER_KINDS = {"none": FILTER_NONE, "shepard": FILTER_SHEPARD, "mean": FILTER_MEAN}
+PER_PARTICLE_FIELDS = [f for f in Particles._fields if f not in ("fluid_idx", "boundary_idx")]
+
+
+class BlowUp(RuntimeError):
+    """The run became unphysical: carries the step, time [s], particle and cause."""
+
+    def __init__(self, cause, step, time_s, particle, position=None):
+        where = "" if position is None else f" at x = {position[0]:.4g} m, z = {position[1]:.4g} m"
+        super().__init__(f"{cause} at step {step}, t = {time_s:.6g} s, particle {particle}{where}")
+        self.cause, self.step, self.time_s, self.particle = cause, step, time_s, particle
+
+
+@dataclass(frozen=True)
+class NumericsReport:
+    """What the model chose and why (printed at the start of a run)."""
+
+    sound_speed: defaults.Choice
+    viscosity_max: defaults.Choice
+    smoothing_length: float
+    particle_spacing: float
+    fluid_particles: int
+    boundary_particles: int
+
+    def lines(self):
+        return [f"particle spacing {self.particle_spacing:g} m, smoothing length "
+                f"{self.smoothing_length:g} m; {self.fluid_particles} fluid + "
+                f"{self.boundary_particles} wall particles",
+                f"speed of sound c = {self.sound_speed.value:g} m/s: {self.sound_speed.reason}",
+                f"viscosity ceiling eta_max = {self.viscosity_max.value:g} Pa s: "
+                f"{self.viscosity_max.reason}"]
+
+
+def check_resolution(case, allow_coarse):
+    """Refuse fewer than sph.min_layers particle layers across the film or gate opening."""
+    layers = case.scene.fluid_layers(case.sph.particle_spacing)
+    if layers < case.sph.min_layers - 1e-9 and not allow_coarse:
+        raise CaseError(
+            f"sph.particle_spacing_m = {case.sph.particle_spacing!r}: gives {layers:.3g} particle "
+            f"layers across the {'gate opening' if case.scene.kind == 'flume' else 'fluid'}; "
+            f"allowed: at least {case.sph.min_layers} (or pass --allow-coarse)")
+
+
+class Model:
+    """Particles and parameters of one SPH simulation; `step(dt)` advances it."""
+
+    def __init__(self, particles, params, report, ids, time_s=0.0):
+        self.pa = particles
+        self.prm = params
+        self.report = report
+        self.ids = ids
+        self.time_s = time_s
+        self.step_count = 0
+        self.counters = np.zeros(len(COUNTER_NAMES), dtype=np.int64)
+        self.max_density_deviation = 0.0
+        self._rebuild()
+        evaluate_rates(self.pa, self.prm, self.nbr_start, self.nbr, self.pair_factor)
+        self.dt = next_time_step(self.pa, self.prm, np.zeros(len(COUNTER_NAMES), dtype=np.int64))
+
+    # construction -------------------------------------------------------------------------
+    @classmethod
+    def from_case(cls, case, allow_coarse=False):
+        """Build the scene's particles and the numerical parameters of a case."""
+        check_resolution(case, allow_coarse)
+        num, material, scene = case.sph, case.material, case.scene
+        spacing = num.particle_spacing
+        h = num.smoothing_ratio * spacing
+        c = defaults.sound_speed(case)
+        eta_max = defaults.viscosity_max(case)
+        pset = build_particles(scene, spacing, num.smoothing_ratio)
+        gx, gz = scene.gravity()
+        wall = boundary_rows(num.smoothing_ratio) * spacing
+        box = scene.domain(wall)
+        period = box.width if scene.periodic_x else 0.0
+        n = pset.x.size
+        rho0 = material.density
+        depth = np.where(pset.kind == FLUID, pset.surface_z - pset.z, 0.0)
+        rho = rho0 + rho0 * (-gz) * depth / c.value**2
+        zeros = lambda dtype=np.float64: np.zeros(n, dtype=dtype)  # noqa: E731
+        pa = Particles(
+            x=pset.x.copy(), z=pset.z.copy(), u=zeros(), w=zeros(), rho=rho,
+            p=zeros(), mass=np.full(n, rho0 * spacing * spacing), kind=pset.kind,
+            normal_x=pset.normal_x, normal_z=pset.normal_z, slip=pset.slip,
+            ax=zeros(), az=zeros(), drho=zeros(), eps_xx=zeros(), eps_zz=zeros(),
+            eps_xz=zeros(), tau_xx=zeros(), tau_zz=zeros(), tau_xz=zeros(), viscosity=zeros(),
+            capped=zeros(np.bool_), x_ref=zeros(), z_ref=zeros(), shepard_sum=zeros(),
+            scratch=zeros(), u_old=zeros(), w_old=zeros(), ax_old=zeros(), az_old=zeros(),
+            drho_old=zeros(), fluid_idx=np.flatnonzero(pset.kind == FLUID),
+            boundary_idx=np.flatnonzero(pset.kind == BOUNDARY))
+        acoustic = h / c.value
+        params = Parameters(
+            rho0=rho0, c=c.value, h=h, gx=gx, gz=gz, period=period,
+            yield_stress=material.yield_stress, consistency=material.consistency,
+            flow_index=material.flow_index, viscosity_max=eta_max.value,
+            density_diffusion=num.density_diffusion,
+            artificial_viscosity=num.artificial_viscosity,
+            time_step_factor=num.time_step_factor, filter_period=num.density_filter_period,
+            filter_kind=FILTER_KINDS[num.density_filter],
+            list_radius=KERNEL_SUPPORT * h * (1.0 + num.neighbour_skin),
+            box_x_min=box.x_min, box_z_min=box.z_min, box_x_max=box.x_max, box_z_max=box.z_max,
+            dt_min=1e-4 * num.time_step_factor * acoustic,
+            viscous_laplacian=num.viscous_operator == "laplacian")
+        report = NumericsReport(c, eta_max, h, spacing, int(pa.fluid_idx.size),
+                                int(pa.boundary_idx.size))
+        model = cls(pa, params, report, ids=np.arange(n))
+        model.reorder()
+        return model
+
+    # stepping -----------------------------------------------------------------------------
+    def _rebuild(self):
+        self.nbr_start, self.nbr, self.pair_factor = rebuild_list(self.pa, self.prm)
+
+    def advance_to(self, t_end, max_steps=2**62):
+        """Advance to simulated time t_end [s]; raise BlowUp if the state goes bad."""
+        (self.time_s, self.dt, self.step_count, status, bad, self.nbr_start, self.nbr,
+         self.pair_factor) = advance(self.pa, self.prm, self.nbr_start, self.nbr,
+                                     self.pair_factor, self.time_s, self.dt, t_end, max_steps,
+                                     self.step_count, self.counters)
+        fluid = self.pa.fluid_idx
+        if fluid.size:
+            deviation = float(np.max(np.abs(self.pa.rho[fluid] - self.prm.rho0))) / self.prm.rho0
+            if math.isfinite(deviation):
+                self.max_density_deviation = max(self.max_density_deviation, deviation)
+        if status != STATUS_OK and STATUS_NAMES[status] != "step limit":
+            if bad < 0:
+                acc = np.hypot(self.pa.ax[fluid], self.pa.az[fluid])
+                bad = int(fluid[np.nanargmax(acc)]) if fluid.size else -1
+            position = (self.pa.x[bad], self.pa.z[bad]) if bad >= 0 else None
+            raise BlowUp(STATUS_NAMES[status], self.step_count, self.time_s,
+                         int(self.ids[bad]) if bad >= 0 else -1, position)
+        return status
+
+    def step(self, dt=None):
+        """One step of dt [s] (default: the adaptive one)."""
+        if dt is not None:
+            self.dt = dt
+        self.advance_to(self.time_s + self.dt, max_steps=1)
+
+    def reorder(self):
+        """Sort particles by cell for memory locality; rebuilds the neighbour list."""
+        box = self.prm
+        order = spatial_order(self.pa.x, self.pa.z, self.prm.list_radius,
+                              _Box(box.box_x_min, box.box_x_max, box.box_z_min, box.box_z_max),
+                              self.prm.period)
+        for name in PER_PARTICLE_FIELDS:
+            array = getattr(self.pa, name)
+            array[:] = array[order]
+        self.ids = self.ids[order]
+        kind = self.pa.kind
+        self.pa = self.pa._replace(fluid_idx=np.flatnonzero(kind == FLUID),
+                                   boundary_idx=np.flatnonzero(kind == BOUNDARY))
+        self._rebuild()
+        evaluate_rates(self.pa, self.prm, self.nbr_start, self.nbr, self.pair_factor)
+
+    # views --------------------------------------------------------------------------------
+    def view(self):
+        """ParticleView of the fluid particles (copies)."""
+        f = self.pa.fluid_idx
+        pa = self.pa
+        volume = pa.mass[f] / pa.rho[f]
+        return ParticleView(x=pa.x[f].copy(), z=pa.z[f].copy(), u=pa.u[f].copy(),
+                            w=pa.w[f].copy(), pressure=pa.p[f].copy(), density=pa.rho[f].copy(),
+                            mass=pa.mass[f].copy(), volume=volume, viscosity=pa.viscosity[f].copy())
+
+    def wall_view(self):
+        """ParticleView of the wall particles with their extrapolated values."""
+        b = self.pa.boundary_idx
+        pa = self.pa
+        return ParticleView(x=pa.x[b].copy(), z=pa.z[b].copy(), u=pa.u[b].copy(),
+                            w=pa.w[b].copy(), pressure=pa.p[b].copy(), density=pa.rho[b].copy(),
+                            mass=pa.mass[b].copy(), volume=pa.mass[b] / pa.rho[b],
+                            viscosity=np.full(b.size, np.nan))
+
+    def diagnostics(self):
+        """Run-quality diagnostics: density deviation, mass, time-step limits, eta_max share."""
+        counters = dict(zip(COUNTER_NAMES, (int(v) for v in self.counters)))
+        steps = max(counters["steps"], 1)
+        fluid_steps = max(counters["fluid_particle_steps"], 1)
+        limits = {name: counters[name] for name in LIMIT_NAMES}
+        binding = max(limits, key=limits.get) if counters["steps"] else "none"
+        return {
+            "max_density_deviation": self.max_density_deviation,
+            "fluid_mass_kg_per_m": float(self.pa.mass[self.pa.fluid_idx].sum()),
+            "time_step_limit_counts": limits,
+            "time_step_binding_limit": binding,
+            "time_step_binding_share": limits.get(binding, 0) / steps,
+            "share_at_viscosity_max": counters["capped_particle_steps"] / fluid_steps,
+            "neighbour_list_builds": counters["list_builds"],
+            "last_time_step_s": float(self.dt),
+        }
+
+    def wall_penetrations(self, solids):
+        """Indices of fluid particles more than half a spacing inside a solid."""
+        f = self.pa.fluid_idx
+        x, z = self.pa.x[f], self.pa.z[f]
+        margin = 0.5 * self.report.particle_spacing
+        bad = np.zeros(f.size, dtype=bool)
+        for solid in solids:
+            bad |= solid.shape.contains(x, z, margin=margin)
+        return f[bad]
+
+
+@dataclass(frozen=True)
+class _Box:
+    x_min: float
+    x_max: float
+    z_min: float
+    z_max: float

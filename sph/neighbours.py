@@ -1,0 +1,135 @@
+"""Cell-linked neighbour search giving a Verlet list in CSR form.
+
+Particles are binned into square cells no smaller than the list radius
+(support + skin); the list of each particle holds every particle within that
+radius (itself excluded), periodic in x when asked. The list stays valid while
+no particle has moved more than half the skin since it was built, so it is
+rebuilt only every few tens of steps.
+"""
+import numba
+import numpy as np
+
+
+@numba.njit(cache=True, inline="always")
+def minimum_image(dx, period):
+    """Shortest periodic separation along x [m] (period <= 0: not periodic)."""
+    if period > 0.0:
+        if dx > 0.5 * period:
+            dx -= period
+        elif dx < -0.5 * period:
+            dx += period
+    return dx
+
+
+@numba.njit(cache=True)
+def cell_grid(x_min, x_max, z_min, z_max, radius, period):
+    """Cell counts and sizes [m] covering the box with cells of at least `radius`."""
+    nx = max(1, int((x_max - x_min) / radius))
+    nz = max(1, int((z_max - z_min) / radius))
+    if period > 0.0 and nx < 3:
+        nx = 1
+    return nx, nz, (x_max - x_min) / nx, (z_max - z_min) / nz
+
+
+@numba.njit(cache=True)
+def bin_particles(x, z, x_min, z_min, cell_dx, cell_dz, nx, nz, period):
+    """Counting sort of particle indices by cell. Returns (cell_start, order).
+
+    Particles outside the box are clamped into the edge cells (they still find
+    their neighbours, only less efficiently); periodic x is wrapped.
+    """
+    n = x.shape[0]
+    cell = np.empty(n, dtype=np.int64)
+    counts = np.zeros(nx * nz + 1, dtype=np.int64)
+    for i in range(n):
+        xi = x[i] - x_min
+        if period > 0.0:
+            xi = xi - period * np.floor(xi / period)
+        cx = min(max(int(xi / cell_dx), 0), nx - 1)
+        cz = min(max(int((z[i] - z_min) / cell_dz), 0), nz - 1)
+        cell[i] = cx * nz + cz
+        counts[cell[i] + 1] += 1
+    for c in range(nx * nz):
+        counts[c + 1] += counts[c]
+    fill = counts[:-1].copy()
+    order = np.empty(n, dtype=np.int64)
+    for i in range(n):
+        order[fill[cell[i]]] = i
+        fill[cell[i]] += 1
+    return counts, order, cell
+
+
+@numba.njit(cache=True, inline="always")
+def _scan_cells(i, x, z, r2max, cell, cell_start, order, nx, nz, period, neighbours, slot, write):
+    """Count (write=False) or store (write=True, from `slot`) the neighbours of i."""
+    cx = cell[i] // nz
+    cz = cell[i] % nz
+    found = 0
+    for ox in range(-1, 2):
+        ncx = cx + ox
+        if period > 0.0:
+            if nx == 1 and ox != 0:
+                continue
+            ncx = ncx % nx
+        elif ncx < 0 or ncx >= nx:
+            continue
+        for oz in range(-1, 2):
+            ncz = cz + oz
+            if ncz < 0 or ncz >= nz:
+                continue
+            c = ncx * nz + ncz
+            for k in range(cell_start[c], cell_start[c + 1]):
+                j = order[k]
+                if j == i:
+                    continue
+                dx = minimum_image(x[i] - x[j], period)
+                dz = z[i] - z[j]
+                if dx * dx + dz * dz < r2max:
+                    if write:
+                        neighbours[slot + found] = j
+                    found += 1
+    return found
+
+
+@numba.njit(cache=True, parallel=True)
+def build_verlet_list(x, z, radius, x_min, z_min, x_max, z_max, period):
+    """Verlet list within `radius` [m]: (start[n+1], neighbours[m]) in CSR form.
+
+    For periodic x, (x_min, x_max) must span exactly one period. Neighbour order
+    is deterministic (cell order, then index order within a cell), so repeated
+    runs give bitwise identical sums.
+    """
+    n = x.shape[0]
+    nx, nz, cell_dx, cell_dz = cell_grid(x_min, x_max, z_min, z_max, radius, period)
+    cell_start, order, cell = bin_particles(x, z, x_min, z_min, cell_dx, cell_dz, nx, nz, period)
+    r2max = radius * radius
+    start = np.zeros(n + 1, dtype=np.int64)
+    empty = np.empty(0, dtype=np.int32)
+    for i in numba.prange(n):
+        start[i + 1] = _scan_cells(i, x, z, r2max, cell, cell_start, order, nx, nz, period,
+                                   empty, 0, False)
+    for i in range(n):
+        start[i + 1] += start[i]
+    neighbours = np.empty(start[n], dtype=np.int32)
+    for i in numba.prange(n):
+        _scan_cells(i, x, z, r2max, cell, cell_start, order, nx, nz, period, neighbours,
+                    start[i], True)
+    return start, neighbours
+
+
+@numba.njit(cache=True, parallel=True)
+def max_displacement_sq(x, z, x_ref, z_ref, period):
+    """Largest squared displacement [m^2] since the reference positions."""
+    best = 0.0
+    for i in numba.prange(x.shape[0]):
+        dx = minimum_image(x[i] - x_ref[i], period)
+        dz = z[i] - z_ref[i]
+        best = max(best, dx * dx + dz * dz)
+    return best
+
+
+def spatial_order(x, z, radius, box, period):
+    """Permutation that sorts particles by cell, for memory locality (numpy side)."""
+    nx, nz, cell_dx, cell_dz = cell_grid(box.x_min, box.x_max, box.z_min, box.z_max, radius, period)
+    _, order, _ = bin_particles(x, z, box.x_min, box.z_min, cell_dx, cell_dz, nx, nz, period)
+    return order

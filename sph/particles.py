@@ -1,0 +1,112 @@
+"""Scene -> particles: fluid lattice and wall particles filling the kernel support.
+
+The scene's solids are filled with a square lattice of spacing delta whose rows
+lie half a spacing inside each face, so every wall surface is half a spacing
+outside the last fluid row (physics.md section 3). Enough rows are kept behind
+each face to fill the kernel support (ceil(2 h_s / delta): three rows at
+h_s = 1.2 delta).
+"""
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from cases import CaseError
+
+from .interactions import BOUNDARY, FLUID, FREE_SLIP, NO_SLIP
+from .kernel import KERNEL_SUPPORT
+
+
+@dataclass(frozen=True)
+class ParticleSet:
+    """Initial particles: positions [m], kind, wall normals, slip flags, and the
+    fluid blocks' top z [m] (for the initial hydrostatic density)."""
+
+    x: np.ndarray
+    z: np.ndarray
+    kind: np.ndarray
+    normal_x: np.ndarray
+    normal_z: np.ndarray
+    slip: np.ndarray
+    surface_z: np.ndarray
+
+
+def boundary_rows(smoothing_ratio):
+    """Rows of wall particles that fill the support 2 h_s."""
+    return int(math.ceil(KERNEL_SUPPORT * smoothing_ratio - 1e-9))
+
+
+def _lattice_count(length, spacing, what):
+    count = length / spacing
+    rounded = int(round(count))
+    if rounded < 1 or abs(count - rounded) > 1e-6 * max(1.0, count):
+        raise CaseError(f"{what} = {length:g} m is not a whole number of particle spacings "
+                        f"({spacing:g} m); allowed: a multiple of sph.particle_spacing_m")
+    return rounded
+
+
+def _fill(rect, spacing, what):
+    nx = _lattice_count(rect.width, spacing, f"{what} width")
+    nz = _lattice_count(rect.height, spacing, f"{what} height")
+    xs = rect.x_min + spacing * (0.5 + np.arange(nx))
+    zs = rect.z_min + spacing * (0.5 + np.arange(nz))
+    gx, gz = np.meshgrid(xs, zs, indexing="ij")
+    return gx.ravel(), gz.ravel()
+
+
+def _outward_normals(rect, x, z):
+    """Outward unit normal of the nearest face of rect at each point."""
+    distances = np.stack([x - rect.x_min, rect.x_max - x, z - rect.z_min, rect.z_max - z])
+    nearest = np.argmin(distances, axis=0)
+    normal_x = np.select([nearest == 0, nearest == 1], [-1.0, 1.0], 0.0)
+    normal_z = np.select([nearest == 2, nearest == 3], [-1.0, 1.0], 0.0)
+    return normal_x, normal_z
+
+
+def build_particles(scene, particle_spacing, smoothing_ratio):
+    """Fluid and wall particles of a scene (positions in flume axes, SI)."""
+    rows = boundary_rows(smoothing_ratio)
+    wall_thickness = rows * particle_spacing
+    solids = scene.solids(wall_thickness)
+    bx, bz, bnx, bnz, bslip = [], [], [], [], []
+    for solid in solids:
+        x, z = _fill(solid.shape, particle_spacing, f"solid '{solid.name}'")
+        rect = solid.shape
+        depth = np.minimum.reduce([x - rect.x_min, rect.x_max - x, z - rect.z_min, rect.z_max - z])
+        keep = depth < wall_thickness
+        x, z = x[keep], z[keep]
+        nx, nz = _outward_normals(rect, x, z)
+        bx.append(x)
+        bz.append(z)
+        bnx.append(nx)
+        bnz.append(nz)
+        bslip.append(np.full(x.shape, FREE_SLIP if solid.slip == "free-slip" else NO_SLIP,
+                             dtype=np.int8))
+    bx, bz = np.concatenate(bx), np.concatenate(bz)
+    bnx, bnz, bslip = np.concatenate(bnx), np.concatenate(bnz), np.concatenate(bslip)
+    # Solids that touch share no lattice site twice.
+    key = np.round(np.stack([bx, bz], axis=1) / (0.5 * particle_spacing)).astype(np.int64)
+    _, unique = np.unique(key, axis=0, return_index=True)
+    unique.sort()
+    bx, bz, bnx, bnz, bslip = bx[unique], bz[unique], bnx[unique], bnz[unique], bslip[unique]
+
+    fx, fz, ftop = [], [], []
+    for block in scene.fluid_blocks():
+        x, z = _fill(block.shape, particle_spacing, f"fluid block '{block.name}'")
+        inside_solid = np.zeros(x.shape, dtype=bool)
+        for solid in solids:
+            inside_solid |= solid.shape.contains(x, z)
+        x, z = x[~inside_solid], z[~inside_solid]
+        fx.append(x)
+        fz.append(z)
+        ftop.append(np.full(x.shape, block.shape.z_max))
+    fx = np.concatenate(fx) if fx else np.empty(0)
+    fz = np.concatenate(fz) if fz else np.empty(0)
+    ftop = np.concatenate(ftop) if ftop else np.empty(0)
+    nf, nb = fx.size, bx.size
+    kind = np.concatenate([np.full(nf, FLUID, dtype=np.int8), np.full(nb, BOUNDARY, dtype=np.int8)])
+    return ParticleSet(
+        x=np.concatenate([fx, bx]), z=np.concatenate([fz, bz]), kind=kind,
+        normal_x=np.concatenate([np.zeros(nf), bnx]), normal_z=np.concatenate([np.zeros(nf), bnz]),
+        slip=np.concatenate([np.zeros(nf, dtype=np.int8), bslip]),
+        surface_z=np.concatenate([ftop, np.zeros(nb)]))

@@ -1,0 +1,46 @@
+"""Shared pieces of the LIGGGHTS-bridge tests: the tiny flume case, the LIGGGHTS skip."""
+import dataclasses
+import shutil
+
+import pytest
+
+import cases
+
+
+def pytest_runtest_setup(item):
+    """Skip tests marked `liggghts` when the executable is not installed."""
+    if item.get_closest_marker("liggghts") and shutil.which("liggghts") is None:
+        pytest.skip("LIGGGHTS is not installed (apt-get install -y --no-install-recommends "
+                    "liggghts)")
+
+
+def tiny_flume(reservoir_mode="finite", obstacle_height=0.004, end_time=0.1):
+    """The shipped grain_flume case shrunk to about 400 grains (3 d wide slab, 12 d x 10 d
+    reservoir, 5 d gate, obstacle 16 d past the gate, 30 deg) for tests of seconds."""
+    base = cases.load_case("grain_flume")
+    case = base.with_scene(reservoir_length=0.012, reservoir_depth=0.010,
+                           reservoir_wall_height=0.016, gate_opening=0.005,
+                           gate_wall_thickness=0.002, obstacle_position=0.03,
+                           obstacle_height=obstacle_height, obstacle_thickness=0.002,
+                           bed_length_after_obstacle=0.008, slope_deg=30.0,
+                           reservoir_mode=reservoir_mode)
+    return case.replace(name="grain_flume_tiny",
+                        dem=dataclasses.replace(case.dem, slab_width=0.003, ranks=1),
+                        run=dataclasses.replace(case.run, end_time=end_time,
+                                                sample_interval=0.002, snapshot_interval=0.05))
+
+
+@pytest.fixture
+def tiny_case():
+    return tiny_flume()
+
+
+@pytest.fixture
+def shipped_case():
+    return cases.load_case("grain_flume")
+
+
+@pytest.fixture
+def make_tiny():
+    """tiny_flume itself, for tests that need a variant (steady, no obstacle...)."""
+    return tiny_flume
