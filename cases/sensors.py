@@ -6,6 +6,7 @@ arrays that any solver can provide (SPH fluid particles, DEM grains read from a
 dump), so both solvers are sampled by the same code. Locations come from the
 scene. Sensors never touch the run loop; the loop asks `due(time_s)`.
 """
+import math
 from dataclasses import dataclass
 from typing import Protocol
 
@@ -145,3 +146,183 @@ class ProfileSensor:
             out[f"pressure_{k}_pa"] = float(p_mean[k])
             out[f"count_{k}"] = int(counts[k])
         return out
+
+
+def _hat_weights(x, centre, half_width):
+    """Tent weights max(0, 1 - |x - centre| / half_width) / half_width [1/m].
+
+    With half_width equal to the lattice spacing they sum to one per lattice
+    column, so sum_j V_j w_j is a column's thickness exactly on a lattice and
+    varies smoothly (not by whole particles) as particles cross the strip.
+    """
+    return np.maximum(0.0, 1.0 - np.abs(x - centre) / half_width) / half_width
+
+
+class DepthProbe:
+    """Water depth at x: the top of the fluid column and the integrated fluid thickness.
+
+    The strip is |x - x_probe| < half_width (one particle spacing by default: a
+    strip two spacings wide). top_m: the highest particle top (z + spacing/2)
+    above the bed z_bed among the strip's particles that have at least
+    `min_neighbours` other strip particles within 2 spacings (an isolated
+    droplet does not count); air below it counts as water. thickness_m: the
+    fluid volume per unit length of bed, sum_j V_j w(x_j) with tent weights of
+    half-width half_width (the wetted length a wire probe measures: air
+    cavities do not count). count: particles in the strip. Quantities: top_m,
+    thickness_m, count.
+    """
+
+    quantities = {"top_m": "m", "thickness_m": "m", "count": "1"}
+
+    def __init__(self, name, x, interval_s, particle_spacing, half_width=None, z_bed=0.0,
+                 min_neighbours=2, start_s=0.0):
+        self.name = name
+        self.x = float(x)
+        self.particle_spacing = float(particle_spacing)
+        self.half_width = float(half_width if half_width is not None else particle_spacing)
+        self.z_bed = float(z_bed)
+        self.min_neighbours = int(min_neighbours)
+        self.schedule = Schedule(interval_s, start_s)
+
+    def due(self, time_s):
+        return self.schedule.due(time_s)
+
+    def sample(self, view, time_s):
+        inside = np.abs(view.x - self.x) < self.half_width
+        count = int(inside.sum())
+        if count == 0:
+            return {"top_m": 0.0, "thickness_m": 0.0, "count": 0}
+        weights = _hat_weights(view.x[inside], self.x, self.half_width)
+        thickness = float(np.sum(view.volume[inside] * weights))
+        xs, zs = view.x[inside], view.z[inside]
+        reach = (2.0 * self.particle_spacing) ** 2
+        close = ((xs[:, None] - xs[None, :]) ** 2 + (zs[:, None] - zs[None, :]) ** 2) <= reach
+        connected = close.sum(axis=1) - 1 >= self.min_neighbours
+        top = 0.0
+        if connected.any():
+            top = float(zs[connected].max() + 0.5 * self.particle_spacing - self.z_bed)
+        return {"top_m": max(top, 0.0), "thickness_m": thickness, "count": count}
+
+
+def fluid_thickness_profile(view, x_start, step, count, half_width):
+    """Fluid thickness [m] (volume per unit bed length, tent-weighted as in DepthProbe)
+    on the uniform grid x_start + k step, k < count. Returns (grid_x, thickness)."""
+    grid = x_start + step * np.arange(count)
+    if view.x.size == 0 or count == 0:
+        return grid, np.zeros(count)
+    span = int(math.ceil(half_width / step)) + 1
+    first = np.floor((view.x - half_width - x_start) / step).astype(np.int64)
+    index = first[:, None] + np.arange(2 * span + 1)[None, :]
+    weight = _hat_weights(x_start + step * index, view.x[:, None], half_width)
+    keep = (index >= 0) & (index < count) & (weight > 0.0)
+    thickness = np.bincount(index[keep], weights=(view.volume[:, None] * weight)[keep],
+                            minlength=count)
+    return grid, thickness[:count]
+
+
+class SurgeFront:
+    """The surge-front position: the most downstream x where the flow is at least one
+    particle thick (physics.md section 4), for a flow running towards +x (direction 1)
+    or -x (direction -1).
+
+    The fluid thickness (tent-weighted, half-width one spacing, see DepthProbe) is
+    evaluated every spacing / resolution along x; walking downstream from where it
+    is largest (the body), the flow ends where it first drops below `min_particles`
+    particle thicknesses (0.5 by default: a row of particles up to 1.5 spacings
+    apart still counts as continuous). The front is the downstream edge (centre +
+    spacing / 2) of the most downstream particle before that gap: droplets ahead
+    of it do not count. Quantities: front_m, max_x_m (the most downstream particle
+    centre, droplets included).
+    """
+
+    quantities = {"front_m": "m", "max_x_m": "m"}
+
+    def __init__(self, name, interval_s, particle_spacing, direction=1, min_particles=0.5,
+                 resolution=8, start_s=0.0):
+        if direction not in (1, -1):
+            raise ValueError(f"direction {direction!r}: must be 1 or -1")
+        self.name = name
+        self.particle_spacing = float(particle_spacing)
+        self.direction = direction
+        self.threshold = float(min_particles) * self.particle_spacing
+        self.resolution = int(resolution)
+        self.schedule = Schedule(interval_s, start_s)
+
+    def due(self, time_s):
+        return self.schedule.due(time_s)
+
+    def position(self, view):
+        """Front x [m] of a view (NaN when it holds no particle)."""
+        if view.x.size == 0:
+            return float("nan")
+        d = self.particle_spacing
+        along = self.direction * view.x
+        moved = ParticleView(x=along, z=view.z, u=view.u, w=view.w, pressure=view.pressure,
+                             density=view.density, mass=view.mass, volume=view.volume,
+                             viscosity=view.viscosity)
+        step = d / self.resolution
+        count = int(math.ceil((along.max() - along.min() + 2.0 * d) / step)) + 1
+        grid, thickness = fluid_thickness_profile(moved, along.min() - d, step, count, d)
+        body = int(np.argmax(thickness))
+        below = np.flatnonzero(thickness[body:] < self.threshold) + body
+        gap = grid[below[0]] if below.size else np.inf
+        front = along[along < gap].max() + 0.5 * d
+        return float(self.direction * front)
+
+    def sample(self, view, time_s):
+        if view.x.size == 0:
+            return {"front_m": float("nan"), "max_x_m": float("nan")}
+        extreme = view.x.max() if self.direction == 1 else view.x.min()
+        return {"front_m": self.position(view), "max_x_m": float(extreme)}
+
+
+class WallPressureSensor:
+    """Mean extrapolated pressure of the wall particles whose centres lie in a box.
+
+    Read from a view of the wall (boundary) particles, e.g. those of the first row
+    behind a plate face over a transducer's height: a second estimate of the wall
+    pressure beside a BoxSensor on the fluid side. Quantities: pressure_pa (mean),
+    pressure_max_pa, count. No particle in the box gives 0.
+    """
+
+    quantities = {"pressure_pa": "Pa", "pressure_max_pa": "Pa", "count": "1"}
+
+    def __init__(self, name, box: Rectangle, interval_s, start_s=0.0):
+        self.name = name
+        self.box = box
+        self.schedule = Schedule(interval_s, start_s)
+
+    def due(self, time_s):
+        return self.schedule.due(time_s)
+
+    def sample(self, view, time_s):
+        inside = ((view.x >= self.box.x_min) & (view.x < self.box.x_max)
+                  & (view.z >= self.box.z_min) & (view.z < self.box.z_max))
+        count = int(inside.sum())
+        if count == 0:
+            return {"pressure_pa": 0.0, "pressure_max_pa": 0.0, "count": 0}
+        p = view.pressure[inside]
+        return {"pressure_pa": float(p.mean()), "pressure_max_pa": float(p.max()),
+                "count": count}
+
+
+class SensorOnView:
+    """A sensor sampled on another view than the one the run loop passes.
+
+    view_of() returns the ParticleView to sample (e.g. a solver's wall particles:
+    `SensorOnView(WallPressureSensor(...), model.wall_view)`); name, quantities
+    and schedule are the wrapped sensor's, so the run loop sees an ordinary sensor.
+    """
+
+    def __init__(self, sensor, view_of):
+        self.sensor = sensor
+        self.view_of = view_of
+        self.name = sensor.name
+        self.quantities = sensor.quantities
+        self.schedule = sensor.schedule
+
+    def due(self, time_s):
+        return self.sensor.due(time_s)
+
+    def sample(self, view, time_s):
+        return self.sensor.sample(self.view_of(), time_s)

@@ -25,18 +25,52 @@ def _emit(summary, as_json, keys):
 def cmd_validate_film(args):
     from comparison.validation.film import film_case, run_film
 
-    _threads(args.threads)
     case = film_case(args.material, args.layers, args.case)
     if args.end_time:
         case = case.with_run(end_time=args.end_time)
     out = Path(args.out or f"results/film_{args.material}_{args.layers}layers")
-    result = run_film(case, out, allow_coarse=args.allow_coarse, progress=not args.quiet)
+    result = run_film(case, out, allow_coarse=args.allow_coarse, progress=not args.quiet,
+                      threads=args.threads)
     print(f"results folder: {out}")
     _emit(result.summary, args.json, ["status", "flow_thickness_m", "u_plug_m_s",
                                       "u_plug_analytic_m_s", "u_plug_rel_error",
                                       "profile_rel_l2_error", "particles", "steps",
                                       "simulated_time_s", "wall_time_s", "particle_steps_per_s"])
     return 0
+
+
+def cmd_validate_dambreak(args):
+    from comparison.validation.dambreak import SUMMARY_KEYS, dambreak_case, run_dambreak
+
+    _threads(args.threads)
+    case = dambreak_case(args.spacing, args.case, sound_speed=args.sound_speed,
+                         end_time=args.end_time)
+    out = Path(args.out or f"results/dambreak_{1e3 * case.sph.particle_spacing:g}mm")
+    result = run_dambreak(case, out, allow_coarse=args.allow_coarse, progress=not args.quiet,
+                          snapshots=not args.no_snapshots)
+    print(f"results folder: {out}")
+    if result.summary.get("failure"):
+        print(f"flume: run failed: {result.summary['failure']} (figures from the samples "
+              f"before it)", file=sys.stderr)
+    _emit(result.summary, args.json, SUMMARY_KEYS)
+    return 0 if result.summary["status"] != "failed" else 1
+
+
+def cmd_validate_collapse(args):
+    from comparison.validation.collapse import SUMMARY_KEYS, collapse_case, run_collapse
+
+    _threads(args.threads)
+    case = collapse_case(args.spacing, args.case, across=args.across,
+                         sound_speed=args.sound_speed, end_time=args.end_time)
+    across = round(case.scene.column_width / case.sph.particle_spacing)
+    out = Path(args.out or f"results/collapse_{across}across")
+    result = run_collapse(case, out, allow_coarse=args.allow_coarse, progress=not args.quiet)
+    print(f"results folder: {out}")
+    if result.summary.get("failure"):
+        print(f"flume: run failed: {result.summary['failure']} (figures from the samples "
+              f"before it)", file=sys.stderr)
+    _emit(result.summary, args.json, SUMMARY_KEYS)
+    return 0 if result.summary["status"] != "failed" else 1
 
 
 def cmd_bench_sph(args):
@@ -70,6 +104,40 @@ def build_parser():
     film.add_argument("--threads", type=int, help="numba threads")
     film.add_argument("--quiet", action="store_true", help="no progress bar")
     film.set_defaults(func=cmd_validate_film)
+
+    dambreak = vsub.add_parser("dambreak", help="dam break on a plate against Zhou et al. (1999)")
+    dambreak.add_argument("--spacing", type=float, help="particle spacing [m] (default: the "
+                          "case file's, 0.01)")
+    dambreak.add_argument("--sound-speed", type=float, help="speed of sound c [m/s] (default: "
+                          "10 x sqrt(2 g H))")
+    dambreak.add_argument("--case", help="a dam-break case file instead of the shipped one")
+    dambreak.add_argument("--end-time", type=float, help="simulated time [s] (default: t* = 6.2)")
+    dambreak.add_argument("--out", help="results folder")
+    dambreak.add_argument("--json", action="store_true", help="last stdout line: one JSON object")
+    dambreak.add_argument("--no-snapshots", action="store_true", help="write no particle snapshots")
+    dambreak.add_argument("--allow-coarse", action="store_true",
+                          help="allow fewer than sph.min_layers layers across the column")
+    dambreak.add_argument("--threads", type=int, help="numba threads")
+    dambreak.add_argument("--quiet", action="store_true", help="no progress bar")
+    dambreak.set_defaults(func=cmd_validate_dambreak)
+
+    collapse = vsub.add_parser("collapse", help="collapsing column (height/width 2): surge "
+                               "front against Martin & Moyce and Koshizuka & Oka")
+    resolution = collapse.add_mutually_exclusive_group()
+    resolution.add_argument("--spacing", type=float, help="particle spacing [m], a divisor of the "
+                            "column width 0.146 m (default: the case file's, 40 across)")
+    resolution.add_argument("--across", type=int, help="particles across the column width")
+    collapse.add_argument("--sound-speed", type=float, help="speed of sound c [m/s] (default: "
+                          "10 x sqrt(2 g 2L))")
+    collapse.add_argument("--case", help="a collapse case file instead of the shipped one")
+    collapse.add_argument("--end-time", type=float, help="simulated time [s] (default: 0.3)")
+    collapse.add_argument("--out", help="results folder")
+    collapse.add_argument("--json", action="store_true", help="last stdout line: one JSON object")
+    collapse.add_argument("--allow-coarse", action="store_true",
+                          help="allow fewer than sph.min_layers layers across the column")
+    collapse.add_argument("--threads", type=int, help="numba threads")
+    collapse.add_argument("--quiet", action="store_true", help="no progress bar")
+    collapse.set_defaults(func=cmd_validate_collapse)
 
     bench = sub.add_parser("bench", help="speed benchmarks (figures, never pass/fail)")
     bsub = bench.add_subparsers(dest="benchmark", required=True)

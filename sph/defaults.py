@@ -31,7 +31,8 @@ def sound_speed(case):
 
 def viscosity_max(case):
     """eta_max [Pa s]: the case's value, else the apparent viscosity at the shear rate
-    gamma_c = accuracy * u/h (u the expected speed, h the deepest fluid): the
+    gamma_c = accuracy * u/h (u the larger of the expected speed and sqrt(g h), h the
+    deepest fluid): the
     regularisation then misrepresents only shear rates below `regularisation_accuracy`
     (1 % by default) of the flow's mean shear rate. A Newtonian fluid has no ceiling."""
     material = case.material
@@ -40,7 +41,10 @@ def viscosity_max(case):
     if material.newtonian:
         return Choice(math.inf, "Newtonian fluid: no ceiling needed")
     accuracy = case.sph.regularisation_accuracy
-    mean_shear = case.scene.expected_speed(material) / case.scene.deepest_fluid()
+    # a layer below its yield slope has no expected speed: its waves set the scale
+    depth = case.scene.deepest_fluid()
+    speed = max(case.scene.expected_speed(material), math.sqrt(GRAVITY * depth))
+    mean_shear = speed / depth
     critical = accuracy * mean_shear
     eta, _ = herschel_bulkley_viscosity(critical, material.yield_stress, material.consistency,
                                         material.flow_index, math.inf)

@@ -6,8 +6,10 @@ numerics it leaves open (speed of sound, viscosity ceiling); `step` and
 criteria, checkpoints) lives in sph.simulation.
 """
 import math
+from contextlib import contextmanager
 from dataclasses import dataclass
 
+import numba
 import numpy as np
 
 from cases import CaseError
@@ -23,6 +25,20 @@ from .neighbours import spatial_order
 from .particles import boundary_rows, build_particles
 
 FILTER_KINDS = {"none": FILTER_NONE, "shepard": FILTER_SHEPARD, "mean": FILTER_MEAN}
+# Below this many particles a step takes tens of microseconds and waking a second
+# thread costs more than it saves (and much more when the cores are shared).
+SERIAL_BELOW_PARTICLES = 5000
+
+
+@contextmanager
+def numba_threads(count):
+    """Run the enclosed kernels on `count` numba threads."""
+    previous = numba.get_num_threads()
+    numba.set_num_threads(max(1, min(count, numba.config.NUMBA_NUM_THREADS)))
+    try:
+        yield
+    finally:
+        numba.set_num_threads(previous)
 PER_PARTICLE_FIELDS = [f for f in Particles._fields if f not in ("fluid_idx", "boundary_idx")]
 
 
@@ -77,14 +93,18 @@ class Model:
         self.step_count = 0
         self.counters = np.zeros(len(COUNTER_NAMES), dtype=np.int64)
         self.max_density_deviation = 0.0
+        self.threads = 1 if particles.x.size < SERIAL_BELOW_PARTICLES else numba.get_num_threads()
         self._rebuild()
         evaluate_rates(self.pa, self.prm, self.nbr_start, self.nbr, self.pair_factor)
         self.dt = next_time_step(self.pa, self.prm, np.zeros(len(COUNTER_NAMES), dtype=np.int64))
 
     # construction -------------------------------------------------------------------------
     @classmethod
-    def from_case(cls, case, allow_coarse=False):
-        """Build the scene's particles and the numerical parameters of a case."""
+    def from_case(cls, case, allow_coarse=False, threads=None):
+        """Build the scene's particles and the numerical parameters of a case.
+
+        threads: numba threads for the kernels (None: 1 below SERIAL_BELOW_PARTICLES
+        particles, else all)."""
         check_resolution(case, allow_coarse)
         num, material, scene = case.sph, case.material, case.scene
         spacing = num.particle_spacing
@@ -127,6 +147,8 @@ class Model:
         report = NumericsReport(c, eta_max, h, spacing, int(pa.fluid_idx.size),
                                 int(pa.boundary_idx.size))
         model = cls(pa, params, report, ids=np.arange(n))
+        if threads:
+            model.threads = threads
         model.reorder()
         return model
 
@@ -136,10 +158,11 @@ class Model:
 
     def advance_to(self, t_end, max_steps=2**62):
         """Advance to simulated time t_end [s]; raise BlowUp if the state goes bad."""
-        (self.time_s, self.dt, self.step_count, status, bad, self.nbr_start, self.nbr,
-         self.pair_factor) = advance(self.pa, self.prm, self.nbr_start, self.nbr,
-                                     self.pair_factor, self.time_s, self.dt, t_end, max_steps,
-                                     self.step_count, self.counters)
+        with numba_threads(self.threads):
+            (self.time_s, self.dt, self.step_count, status, bad, self.nbr_start, self.nbr,
+             self.pair_factor) = advance(self.pa, self.prm, self.nbr_start, self.nbr,
+                                         self.pair_factor, self.time_s, self.dt, t_end, max_steps,
+                                         self.step_count, self.counters)
         fluid = self.pa.fluid_idx
         if fluid.size:
             deviation = float(np.max(np.abs(self.pa.rho[fluid] - self.prm.rho0))) / self.prm.rho0

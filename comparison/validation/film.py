@@ -63,14 +63,14 @@ def top_layer_velocity(spacing):
     return watch
 
 
-def run_film(case, out_dir, allow_coarse=False, progress=True):
+def run_film(case, out_dir, allow_coarse=False, progress=True, threads=None):
     """Run the film case to steady state and compare with the analytic profile."""
     spacing = case.sph.particle_spacing
     layers = int(round(case.scene.fluid_depth / spacing))
-    model = Model.from_case(case, allow_coarse=allow_coarse)
+    model = Model.from_case(case, allow_coarse=allow_coarse, threads=threads)
     results = ResultsFolder(out_dir)
     results.write_case(case)
-    results.write_versions({"threads": _threads()})
+    results.write_versions({"threads": model.threads})
     for line in model.report.lines():
         print(line)
     profile = ProfileSensor("profile", Rectangle(0.0, case.scene.length, 0.0, layers * spacing),
@@ -106,7 +106,7 @@ def run_film(case, out_dir, allow_coarse=False, progress=True):
         "u_plug_rel_error": (u_plug - u_plug_analytic) / u_plug_analytic,
         "profile_rel_l2_error": l2,
         "sound_speed_m_s": model.prm.c, "viscosity_max_pa_s": model.prm.viscosity_max,
-        "viscous_operator": case.sph.viscous_operator,
+        "viscous_operator": case.sph.viscous_operator, "threads": model.threads,
         "particles": int(model.pa.fluid_idx.size), "wall_particles": int(model.pa.boundary_idx.size),
         "steps": outcome.steps, "simulated_time_s": outcome.simulated_time_s,
         "wall_time_s": outcome.wall_time_s,
@@ -121,11 +121,6 @@ def run_film(case, out_dir, allow_coarse=False, progress=True):
     _plot(Path(out_dir) / "film.png", heights, simulated, film, summary)
     results.write_summary(summary)
     return FilmResult(summary, heights, simulated, analytic)
-
-
-def _threads():
-    import numba
-    return numba.get_num_threads()
 
 
 def _plot(path, heights, simulated, film, summary):

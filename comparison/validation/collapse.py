@@ -1,0 +1,224 @@
+"""Collapse of a water column of height/width 2: the surge front (physics.md section 5).
+
+A column L = 0.146 m wide and 2 L high (Koshizuka & Oka's) stands at the left
+wall of a dry tank 6 L long and is released at t = 0. The surge front z (the
+most downstream point where the flow is at least one particle thick, measured
+from the left wall: cases.sensors.SurgeFront) is compared in Martin & Moyce's
+units, T = t sqrt(2 g / L) and Z = z / L, with
+- Martin & Moyce 1952, n^2 = 2, columns a = 2.25 in and 1.125 in
+  (shared data surge_front_openmps/martin_moyce_1952_225.csv and _1125.csv,
+  the same as pysph_db_exp_data/mm_data_2.txt and mm_data_1.txt within this
+  range), pooled: `front_rel_rms_error_martin_moyce`;
+- Koshizuka & Oka's experiment (surge_front_openmps/koshizuka_etal_1995.csv,
+  = pysph_db_exp_data/ko_data.txt): `front_rel_rms_error_koshizuka_oka`.
+(koshizuka_oka_1996.csv is their MPS simulation, not the experiment: plotted
+only.) Each error is the rms of (Z_sim - Z_exp) / Z_exp over the data points
+with T > 0 that the run covers (the data's range: Z <= 3.9, T <= 3.1, before
+the front reaches the right wall at Z = 6). The pysph tables' later Martin &
+Moyce points (Z up to 14) lie beyond this tank.
+"""
+import math
+import time
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from cases import CaseError, load_case
+from cases.results import ResultsFolder, atomic_write_text
+from cases.scenes import GRAVITY
+from cases.sensors import SurgeFront
+from sph.model import BlowUp, Model
+from sph.particles import boundary_rows
+from sph.simulation import Simulation
+
+from .data import read_table
+
+CASE_NAME = "column_collapse"
+MARTIN_MOYCE = (("surge_front_openmps", "martin_moyce_1952_225.csv"),
+                ("surge_front_openmps", "martin_moyce_1952_1125.csv"))
+KOSHIZUKA_OKA = ("surge_front_openmps", "koshizuka_etal_1995.csv")
+KOSHIZUKA_OKA_MPS = ("surge_front_openmps", "koshizuka_oka_1996.csv")
+HIRT_NICHOLS_VOF = ("surge_front_openmps", "hirt_nichols_1981.csv")
+TANK_WIDTHS = 6.0  # tank length in column widths
+TANK_HEIGHTS = 4.0
+DATA_END_STAR = 3.2  # the data sets end by T = 3.1
+
+SUMMARY_KEYS = ["status", "particle_spacing_m", "particles_across", "sound_speed_m_s",
+                "front_rel_rms_error_martin_moyce", "front_rel_rms_error_koshizuka_oka",
+                "front_rel_max_error_martin_moyce", "front_rel_max_error_koshizuka_oka",
+                "front_rel_rms_error_koshizuka_oka_mps", "front_rel_rms_error_hirt_nichols_vof",
+                "particles", "steps", "wall_time_s", "particle_steps_per_s"]
+
+
+@dataclass(frozen=True)
+class CollapseResult:
+    summary: dict
+    time_star: np.ndarray
+    front_star: np.ndarray
+
+
+def collapse_case(spacing=None, case_path=None, across=None, sound_speed=None, end_time=None):
+    """The collapse case at a spacing [m] (or `across` particles over the column width);
+    the tank is TANK_WIDTHS x TANK_HEIGHTS column widths."""
+    case = load_case(case_path or CASE_NAME)
+    width = case.scene.column_width
+    if across is not None:
+        spacing = width / int(across)
+    if spacing is not None:
+        case = case.with_sph(particle_spacing=float(spacing))
+    d = case.sph.particle_spacing
+    n = round(width / d)
+    if n < 1 or abs(width / d - n) > 1e-6:
+        raise CaseError(f"sph.particle_spacing_m = {d!r}: must divide the column width {width:g} m "
+                         f"(use --across N, or a spacing {width:g} / N)")
+    d = width / n
+    case = case.with_sph(particle_spacing=d).with_scene(
+        column_height=2 * n * d, width=round(TANK_WIDTHS * n) * d,
+        height=round(TANK_HEIGHTS * n) * d)
+    if sound_speed is not None:
+        case = case.with_sph(sound_speed=float(sound_speed))
+    if end_time is not None:
+        case = case.with_run(end_time=float(end_time))
+    return case
+
+
+def time_scale(case):
+    """sqrt(2 g / L) [1/s], Martin & Moyce's."""
+    return math.sqrt(2.0 * GRAVITY / case.scene.column_width)
+
+
+def reference_data(numerical=False):
+    """dict name -> (T, Z) of the experiments compared (T = t sqrt(2g/L), Z = z/L); with
+    numerical=True, the two numerical references instead (Koshizuka & Oka's MPS, Hirt &
+    Nichols's VOF: the same idealised release on a frictionless-walled dry bed)."""
+    if numerical:
+        mps, vof = read_table(*KOSHIZUKA_OKA_MPS), read_table(*HIRT_NICHOLS_VOF)
+        return {"koshizuka_oka_mps": (mps[:, 0], mps[:, 1]),
+                "hirt_nichols_vof": (vof[:, 0], vof[:, 1])}
+    mm = np.vstack([read_table(*path) for path in MARTIN_MOYCE])
+    mm = mm[np.argsort(mm[:, 0])]
+    ko = read_table(*KOSHIZUKA_OKA)
+    return {"martin_moyce": (mm[:, 0], mm[:, 1]), "koshizuka_oka": (ko[:, 0], ko[:, 1])}
+
+
+def front_errors(t_star, z_star, ref_t, ref_z):
+    """(rms, max abs, count) of the relative front error at the data points the run covers
+    (T > 0, T within the run, front not yet at the right wall: NaN there)."""
+    ref_t, ref_z = np.asarray(ref_t), np.asarray(ref_z)
+    keep = (ref_t > 0.0) & (ref_t <= t_star[-1])
+    if not keep.any():
+        return float("nan"), float("nan"), 0
+    sim = np.interp(ref_t[keep], t_star, z_star)
+    rel = (sim - ref_z[keep]) / ref_z[keep]
+    rel = rel[np.isfinite(rel)]
+    if rel.size == 0:
+        return float("nan"), float("nan"), 0
+    return float(np.sqrt(np.mean(rel**2))), float(np.max(np.abs(rel))), int(rel.size)
+
+
+def run_collapse(case, out_dir, allow_coarse=False, progress=True):
+    """Run the collapse, compare its front with the data, write the results folder."""
+    out_dir = Path(out_dir)
+    d = case.sph.particle_spacing
+    width = case.scene.column_width
+    started = time.time()
+    model = Model.from_case(case, allow_coarse=allow_coarse)
+    build_s = time.time() - started
+    results = ResultsFolder(out_dir)
+    results.write_case(case)
+    results.write_versions({"threads": _threads()})
+    for line in model.report.lines():
+        print(line)
+    front = SurgeFront("front", case.run.sample_interval, d)
+    simulation = Simulation(model, results, [front], case.run.end_time,
+                            solids=case.scene.solids(boundary_rows(case.sph.smoothing_ratio) * d),
+                            snapshot_interval_s=case.run.snapshot_interval,
+                            checkpoint_interval_s=case.run.checkpoint_interval, progress=progress)
+    try:
+        outcome = simulation.run()
+        failure = None
+    except BlowUp as err:  # keep and analyse what was sampled before the failure
+        outcome, failure = simulation.outcome, str(err)
+    rows = np.array(results.series["front"].rows, dtype=np.float64)
+    t, z = rows[:, 0], rows[:, 1]
+    # the data's range ends before the front reaches the right wall; cut there
+    reach = case.scene.width - 2.0 * d
+    z = np.where(np.maximum.accumulate(z) < reach, z, np.nan)
+    t_star = t * time_scale(case)
+    z_star = z / width
+    data = reference_data()
+    figures = {}
+    for name, (ref_t, ref_z) in data.items():
+        rms, worst, count = front_errors(t_star, z_star, ref_t, ref_z)
+        figures[f"front_rel_rms_error_{name}"] = rms
+        figures[f"front_rel_max_error_{name}"] = worst
+        figures[f"front_points_{name}"] = count
+    for path in MARTIN_MOYCE:
+        ref = read_table(*path)
+        rms, _, _ = front_errors(t_star, z_star, ref[:, 0], ref[:, 1])
+        figures[f"front_rel_rms_error_{Path(path[1]).stem}"] = rms
+    for name, (ref_t, ref_z) in reference_data(numerical=True).items():
+        keep = ref_t <= DATA_END_STAR
+        rms, worst, _ = front_errors(t_star, z_star, ref_t[keep], ref_z[keep])
+        figures[f"front_rel_rms_error_{name}"] = rms
+        figures[f"front_rel_max_error_{name}"] = worst
+    summary = {
+        "status": outcome.status, "reason": outcome.reason, "failure": failure,
+        "particle_spacing_m": d, "particles_across": int(round(width / d)),
+        "column_width_m": width, "column_height_m": case.scene.column_height,
+        "tank_width_m": case.scene.width,
+        "sound_speed_m_s": model.prm.c, "sound_speed_reason": model.report.sound_speed.reason,
+        "artificial_viscosity": case.sph.artificial_viscosity,
+        "front_rel_rms_error": {"martin_moyce": figures["front_rel_rms_error_martin_moyce"],
+                                "koshizuka_oka": figures["front_rel_rms_error_koshizuka_oka"]},
+        **figures,
+        "particles": int(model.pa.fluid_idx.size),
+        "wall_particles": int(model.pa.boundary_idx.size),
+        "steps": outcome.steps, "simulated_time_s": outcome.simulated_time_s,
+        "wall_time_s": outcome.wall_time_s, "build_time_s": build_s,
+        "particle_steps_per_s": outcome.particle_steps_per_s,
+        "diagnostics": model.diagnostics(),
+    }
+    table = np.column_stack([t, t_star, z, z_star])
+    atomic_write_text(out_dir / "front_series.csv", "time_s,time_star,front_m,front_star\n"
+                      + "\n".join(",".join(repr(float(v)) for v in row) for row in table) + "\n")
+    _plot(out_dir / "front.png", case, t_star, z_star, data, summary)
+    results.write_summary(summary)
+    return CollapseResult(summary, t_star, z_star)
+
+
+def _threads():
+    import numba
+    return numba.get_num_threads()
+
+
+def _plot(path, case, t_star, z_star, data, summary):
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, ax = plt.subplots(figsize=(5.5, 4))
+    ax.plot(t_star, z_star, "-", label=f"SPH, {summary['particles_across']} across, "
+            f"c = {summary['sound_speed_m_s']:g} m/s")
+    for path_parts, marker, label in ((MARTIN_MOYCE[0], "o", "Martin & Moyce 1952, a = 2.25 in"),
+                                      (MARTIN_MOYCE[1], "s", "Martin & Moyce 1952, a = 1.125 in"),
+                                      (KOSHIZUKA_OKA, "^", "Koshizuka & Oka, experiment")):
+        ref = read_table(*path_parts)
+        ax.plot(ref[:, 0], ref[:, 1], marker, mfc="none", ms=5, label=label)
+    mps, vof = read_table(*KOSHIZUKA_OKA_MPS), read_table(*HIRT_NICHOLS_VOF)
+    ax.plot(mps[:, 0], mps[:, 1], "k:", lw=0.8, label="Koshizuka & Oka 1996, MPS")
+    ax.plot(vof[:, 0], vof[:, 1], "k--", lw=0.8, label="Hirt & Nichols 1981, VOF")
+    ax.set_xlim(0.0, DATA_END_STAR + 0.3)
+    ax.set_ylim(0.9, 4.5)
+    ax.set_xlabel("T = t sqrt(2 g / L)")
+    ax.set_ylabel("Z = z / L (surge front)")
+    ax.set_title(f"front rms error: Martin & Moyce "
+                 f"{100 * summary['front_rel_rms_error_martin_moyce']:.1f} %, Koshizuka & Oka "
+                 f"{100 * summary['front_rel_rms_error_koshizuka_oka']:.1f} %", fontsize=8)
+    ax.legend(fontsize=7)
+    fig.tight_layout()
+    tmp = path.with_name("." + path.name)
+    fig.savefig(tmp, dpi=120, format="png")
+    plt.close(fig)
+    tmp.replace(path)

@@ -1,0 +1,36 @@
+"""The `flume` command end to end (subprocess, as a user runs it)."""
+import json
+import subprocess
+import sys
+
+import pytest
+
+pytestmark = pytest.mark.e2e
+
+
+def flume(*args, cwd):
+    return subprocess.run([sys.executable, "-m", "comparison.cli", *args], capture_output=True,
+                          text=True, cwd=cwd, timeout=600)
+
+
+def test_too_coarse_film_is_refused_before_any_work(tmp_path):
+    out = flume("validate", "film", "--layers", "3", "--out", str(tmp_path / "r"), cwd=tmp_path)
+    assert out.returncode == 2
+    assert "sph.particle_spacing_m" in out.stderr and "at least 4" in out.stderr
+    assert not (tmp_path / "r").exists()
+
+
+def test_validate_film_json(tmp_path):
+    out = flume("validate", "film", "--layers", "6", "--allow-coarse", "--end-time", "0.3",
+                "--quiet", "--json", "--out", str(tmp_path / "r"), cwd=tmp_path)
+    assert out.returncode == 0, out.stderr
+    summary = json.loads(out.stdout.strip().splitlines()[-1])
+    for key in ("flow_thickness_m", "u_plug_m_s", "u_plug_analytic_m_s", "u_plug_rel_error",
+                "profile_rel_l2_error", "particles", "steps", "simulated_time_s", "wall_time_s",
+                "particle_steps_per_s"):
+        assert key in summary
+    assert summary["simulated_time_s"] == pytest.approx(0.3)
+    on_disk = json.loads((tmp_path / "r" / "summary.json").read_text())
+    assert on_disk["schema_version"] == 1 and on_disk["steps"] == summary["steps"]
+    assert (tmp_path / "r" / "versions.json").exists()
+    assert (tmp_path / "r" / "case.toml").exists()

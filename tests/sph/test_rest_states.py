@@ -1,0 +1,94 @@
+"""Fluid at rest stays at rest: hydrostatic pressure in a box, and a yield-stress
+layer below its yield slope (SPH core issue, validation item 1)."""
+import math
+
+import numpy as np
+import pytest
+
+from cases import loads_case
+from sph.model import Model
+
+pytestmark = pytest.mark.verification
+
+GRAVITY = 9.81
+
+
+def tank_case(column_height, spacing, slope_deg=0.0):
+    return loads_case(f"""
+name = "hydrostatic"
+[material]
+kind = "fluid"
+density_kg_m3 = 1000.0
+consistency_pa_sn = 0.001
+[scene]
+kind = "tank"
+width_m = {column_height!r}
+height_m = {2 * column_height!r}
+column_width_m = {column_height!r}
+column_height_m = {column_height!r}
+slope_deg = {slope_deg!r}
+[sph]
+particle_spacing_m = {spacing!r}
+[run]
+end_time_s = 0.6
+""")
+
+
+def test_hydrostatic_pressure_in_a_box():
+    height, spacing = 0.1, 0.005
+    case = tank_case(height, spacing)
+    model = Model.from_case(case)
+    solids = case.scene.solids(3 * spacing)
+    model.advance_to(0.5)
+    samples = []
+    for k in range(1, 11):
+        model.advance_to(0.5 + 0.01 * k)
+        assert model.wall_penetrations(solids).size == 0
+        samples.append(model.view())
+    depth_edges = np.linspace(0.0, height, 11)
+    errors = []
+    for lo, hi in zip(depth_edges[:-1], depth_edges[1:]):
+        pressures, depths = [], []
+        for view in samples:
+            depth = height - view.z
+            inside = (depth >= lo) & (depth < hi)
+            pressures.append(view.pressure[inside])
+            depths.append(depth[inside])
+        pressure = np.concatenate(pressures).mean()
+        expected = 1000.0 * GRAVITY * np.concatenate(depths).mean()
+        errors.append(abs(pressure - expected))
+    # 2 % of rho0 g H, the issue's tolerance
+    assert max(errors) < 0.02 * 1000.0 * GRAVITY * height, errors
+
+
+def test_yield_stress_layer_below_its_yield_slope_stays_at_rest():
+    depth, spacing, slope_deg = 0.03, 0.0025, 0.5
+    yield_slope = math.degrees(math.asin(4.9 / (1000.0 * GRAVITY * depth)))
+    assert slope_deg < yield_slope  # 0.95 deg for 30 mm of the study's mud
+    case = loads_case(f"""
+name = "rest"
+[material]
+kind = "fluid"
+density_kg_m3 = 1000.0
+yield_stress_pa = 4.9
+consistency_pa_sn = 3.6
+flow_index = 0.42
+[scene]
+kind = "periodic-channel"
+slope_deg = {slope_deg!r}
+length_m = 0.05
+fluid_depth_m = {depth!r}
+[sph]
+particle_spacing_m = {spacing!r}
+[run]
+end_time_s = 1.0
+""")
+    model = Model.from_case(case)
+    eta_max = model.prm.viscosity_max
+    # creep of a whole layer at eta_max: the most the regularisation allows
+    creep = 1000.0 * GRAVITY * depth**2 * math.sin(math.radians(slope_deg)) / (2.0 * eta_max)
+    means = []
+    for k in range(1, 11):
+        model.advance_to(0.1 * k)
+        means.append(abs(model.view().u.mean()))
+    assert max(means) < creep, (means, creep)
