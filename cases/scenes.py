@@ -32,6 +32,7 @@ class PeriodicChannel:
     slope_deg: float = quantity("slope_deg", "deg", low=-45.0, high=45.0)
     length: float = quantity("length_m", "m", low=0.0, high=10.0, low_inclusive=False)
     fluid_depth: float = quantity("fluid_depth_m", "m", low=0.0, high=2.0, low_inclusive=False)
+    bed_slip: str = quantity("bed_slip", "", choices=("no-slip", "free-slip"), default="no-slip")
     kind = "periodic-channel"
     periodic_x = True
 
@@ -42,7 +43,8 @@ class PeriodicChannel:
         return tilted_gravity(self.slope_deg)
 
     def solids(self, wall_thickness):
-        return (Solid("bed", "bed", Rectangle(0.0, self.length, -wall_thickness, 0.0)),)
+        return (Solid("bed", "bed", Rectangle(0.0, self.length, -wall_thickness, 0.0),
+                      self.bed_slip),)
 
     def fluid_blocks(self):
         return (FluidBlock("layer", Rectangle(0.0, self.length, 0.0, self.fluid_depth)),)
@@ -75,7 +77,8 @@ class Tank:
     """A closed-bottom tank with a fluid column at its left end (dam break, hydrostatics).
 
     width [m] and height [m] of the tank (inner faces at x = 0, x = width, z = 0),
-    column_width [m] and column_height [m] of the fluid released at t = 0, slope [deg].
+    column_width [m] and column_height [m] of the fluid released at t = 0, slope [deg],
+    wall_slip ("no-slip" or "free-slip") of every wall.
     """
 
     width: float = quantity("width_m", "m", low=0.0, high=100.0, low_inclusive=False)
@@ -84,6 +87,7 @@ class Tank:
     column_height: float = quantity("column_height_m", "m", low=0.0, high=100.0,
                                     low_inclusive=False)
     slope_deg: float = quantity("slope_deg", "deg", low=-45.0, high=45.0, default=0.0)
+    wall_slip: str = quantity("wall_slip", "", choices=("no-slip", "free-slip"), default="no-slip")
     kind = "tank"
     periodic_x = False
 
@@ -101,10 +105,12 @@ class Tank:
 
     def solids(self, wall_thickness):
         t = wall_thickness
+        slip = self.wall_slip
         return (
-            Solid("bed", "bed", Rectangle(-t, self.width + t, -t, 0.0)),
-            Solid("left-wall", "wall", Rectangle(-t, 0.0, 0.0, self.height)),
-            Solid("right-wall", "wall", Rectangle(self.width, self.width + t, 0.0, self.height)),
+            Solid("bed", "bed", Rectangle(-t, self.width + t, -t, 0.0), slip),
+            Solid("left-wall", "wall", Rectangle(-t, 0.0, 0.0, self.height), slip),
+            Solid("right-wall", "wall", Rectangle(self.width, self.width + t, 0.0, self.height),
+                  slip),
         )
 
     def fluid_blocks(self):

@@ -164,8 +164,8 @@ class DepthProbe:
     The strip is |x - x_probe| < half_width (one particle spacing by default: a
     strip two spacings wide). top_m: the highest particle top (z + spacing/2)
     above the bed z_bed among the strip's particles that have at least
-    `min_neighbours` other strip particles within 2 spacings (an isolated
-    droplet does not count); air below it counts as water. thickness_m: the
+    `min_neighbours` other strip particles within 2.5 spacings (an isolated
+    droplet or pair of droplets does not count); air below it counts as water. thickness_m: the
     fluid volume per unit length of bed, sum_j V_j w(x_j) with tent weights of
     half-width half_width (the wetted length a wire probe measures: air
     cavities do not count). count: particles in the strip. Quantities: top_m,
@@ -195,7 +195,7 @@ class DepthProbe:
         weights = _hat_weights(view.x[inside], self.x, self.half_width)
         thickness = float(np.sum(view.volume[inside] * weights))
         xs, zs = view.x[inside], view.z[inside]
-        reach = (2.0 * self.particle_spacing) ** 2
+        reach = (2.5 * self.particle_spacing) ** 2
         close = ((xs[:, None] - xs[None, :]) ** 2 + (zs[:, None] - zs[None, :]) ** 2) <= reach
         connected = close.sum(axis=1) - 1 >= self.min_neighbours
         top = 0.0
@@ -326,3 +326,34 @@ class SensorOnView:
 
     def sample(self, view, time_s):
         return self.sensor.sample(self.view_of(), time_s)
+
+
+class PenetrationSensor:
+    """Particles that went through a wall: those more than `margin` (half a spacing by
+    default, the first wall row) inside any of the solids' rectangles.
+
+    The run loop stops a run at the first such particle unless told not to; this
+    sensor lets a run that goes on say how many there were and how deep.
+    Quantities: count, depth_max_m (largest depth inside a solid, 0 when none).
+    """
+
+    quantities = {"count": "1", "depth_max_m": "m"}
+
+    def __init__(self, name, solids, interval_s, particle_spacing, margin=None, start_s=0.0):
+        self.name = name
+        self.shapes = [getattr(s, "shape", s) for s in solids]
+        self.margin = 0.5 * particle_spacing if margin is None else float(margin)
+        self.schedule = Schedule(interval_s, start_s)
+
+    def due(self, time_s):
+        return self.schedule.due(time_s)
+
+    def sample(self, view, time_s):
+        depth = np.zeros(view.x.shape)
+        for r in self.shapes:
+            inside = np.minimum.reduce([view.x - r.x_min, r.x_max - view.x,
+                                        view.z - r.z_min, r.z_max - view.z])
+            depth = np.maximum(depth, inside)
+        deep = depth > self.margin
+        return {"count": int(deep.sum()),
+                "depth_max_m": float(depth.max()) if depth.size else 0.0}

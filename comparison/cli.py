@@ -47,7 +47,8 @@ def cmd_validate_dambreak(args):
                          end_time=args.end_time)
     out = Path(args.out or f"results/dambreak_{1e3 * case.sph.particle_spacing:g}mm")
     result = run_dambreak(case, out, allow_coarse=args.allow_coarse, progress=not args.quiet,
-                          snapshots=not args.no_snapshots)
+                          snapshots=not args.no_snapshots,
+                          stop_at_penetration=not args.count_penetrations)
     print(f"results folder: {out}")
     if result.summary.get("failure"):
         print(f"flume: run failed: {result.summary['failure']} (figures from the samples "
@@ -64,7 +65,8 @@ def cmd_validate_collapse(args):
                          sound_speed=args.sound_speed, end_time=args.end_time)
     across = round(case.scene.column_width / case.sph.particle_spacing)
     out = Path(args.out or f"results/collapse_{across}across")
-    result = run_collapse(case, out, allow_coarse=args.allow_coarse, progress=not args.quiet)
+    result = run_collapse(case, out, allow_coarse=args.allow_coarse, progress=not args.quiet,
+                          stop_at_penetration=not args.count_penetrations)
     print(f"results folder: {out}")
     if result.summary.get("failure"):
         print(f"flume: run failed: {result.summary['failure']} (figures from the samples "
@@ -117,6 +119,9 @@ def build_parser():
     dambreak.add_argument("--no-snapshots", action="store_true", help="write no particle snapshots")
     dambreak.add_argument("--allow-coarse", action="store_true",
                           help="allow fewer than sph.min_layers layers across the column")
+    dambreak.add_argument("--count-penetrations", action="store_true",
+                          help="do not stop at the first particle through a wall: count them "
+                          "(summary: wall_penetrations_max)")
     dambreak.add_argument("--threads", type=int, help="numba threads")
     dambreak.add_argument("--quiet", action="store_true", help="no progress bar")
     dambreak.set_defaults(func=cmd_validate_dambreak)
@@ -135,6 +140,9 @@ def build_parser():
     collapse.add_argument("--json", action="store_true", help="last stdout line: one JSON object")
     collapse.add_argument("--allow-coarse", action="store_true",
                           help="allow fewer than sph.min_layers layers across the column")
+    collapse.add_argument("--count-penetrations", action="store_true",
+                          help="do not stop at the first particle through a wall: count them "
+                          "(summary: wall_penetrations_max)")
     collapse.add_argument("--threads", type=int, help="numba threads")
     collapse.add_argument("--quiet", action="store_true", help="no progress bar")
     collapse.set_defaults(func=cmd_validate_collapse)

@@ -93,6 +93,9 @@ class Model:
         self.step_count = 0
         self.counters = np.zeros(len(COUNTER_NAMES), dtype=np.int64)
         self.max_density_deviation = 0.0
+        self.initial_fluid_mass = float(particles.mass[particles.fluid_idx].sum())
+        self.inserted_mass = 0.0
+        self.removed_mass = 0.0
         self.threads = 1 if particles.x.size < SERIAL_BELOW_PARTICLES else numba.get_num_threads()
         self._rebuild()
         evaluate_rates(self.pa, self.prm, self.nbr_start, self.nbr, self.pair_factor)
@@ -228,6 +231,9 @@ class Model:
         return {
             "max_density_deviation": self.max_density_deviation,
             "fluid_mass_kg_per_m": float(self.pa.mass[self.pa.fluid_idx].sum()),
+            # inserted - removed must equal the change of mass in the domain
+            "mass_balance_error_kg_per_m": float(self.pa.mass[self.pa.fluid_idx].sum())
+            - self.initial_fluid_mass - (self.inserted_mass - self.removed_mass),
             "time_step_limit_counts": limits,
             "time_step_binding_limit": binding,
             "time_step_binding_share": limits.get(binding, 0) / steps,

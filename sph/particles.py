@@ -54,12 +54,30 @@ def _fill(rect, spacing, what):
     return gx.ravel(), gz.ravel()
 
 
-def _outward_normals(rect, x, z):
-    """Outward unit normal of the nearest face of rect at each point."""
-    distances = np.stack([x - rect.x_min, rect.x_max - x, z - rect.z_min, rect.z_max - z])
-    nearest = np.argmin(distances, axis=0)
-    normal_x = np.select([nearest == 0, nearest == 1], [-1.0, 1.0], 0.0)
-    normal_z = np.select([nearest == 2, nearest == 3], [-1.0, 1.0], 0.0)
+def _outward_normals(solid, x, z, solids, spacing, periodic_span):
+    """Outward unit normal of the nearest exposed face of the solid at each point.
+
+    A face is exposed at a point when the spot half a spacing beyond it is in no
+    solid and not across a periodic seam (a periodic bed has no end faces).
+    """
+    rect = solid.shape
+    faces = ((-1.0, 0.0, x - rect.x_min), (1.0, 0.0, rect.x_max - x),
+             (0.0, -1.0, z - rect.z_min), (0.0, 1.0, rect.z_max - z))
+    best = np.full(x.shape, np.inf)
+    normal_x = np.zeros(x.shape)
+    normal_z = np.zeros(x.shape)
+    for nx, nz, distance in faces:
+        probe_x = x + nx * (distance + 0.5 * spacing)
+        probe_z = z + nz * (distance + 0.5 * spacing)
+        exposed = np.ones(x.shape, dtype=bool)
+        for other in solids:
+            exposed &= ~other.shape.contains(probe_x, probe_z)
+        if periodic_span is not None and nx != 0.0:
+            exposed &= (probe_x > periodic_span[0]) & (probe_x < periodic_span[1])
+        closer = exposed & (distance < best)
+        best = np.where(closer, distance, best)
+        normal_x = np.where(closer, nx, normal_x)
+        normal_z = np.where(closer, nz, normal_z)
     return normal_x, normal_z
 
 
@@ -68,6 +86,8 @@ def build_particles(scene, particle_spacing, smoothing_ratio):
     rows = boundary_rows(smoothing_ratio)
     wall_thickness = rows * particle_spacing
     solids = scene.solids(wall_thickness)
+    box = scene.domain(wall_thickness)
+    periodic_span = (box.x_min, box.x_max) if scene.periodic_x else None
     bx, bz, bnx, bnz, bslip = [], [], [], [], []
     for solid in solids:
         x, z = _fill(solid.shape, particle_spacing, f"solid '{solid.name}'")
@@ -75,7 +95,7 @@ def build_particles(scene, particle_spacing, smoothing_ratio):
         depth = np.minimum.reduce([x - rect.x_min, rect.x_max - x, z - rect.z_min, rect.z_max - z])
         keep = depth < wall_thickness
         x, z = x[keep], z[keep]
-        nx, nz = _outward_normals(rect, x, z)
+        nx, nz = _outward_normals(solid, x, z, solids, particle_spacing, periodic_span)
         bx.append(x)
         bz.append(z)
         bnx.append(nx)

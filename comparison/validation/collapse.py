@@ -27,7 +27,7 @@ import numpy as np
 from cases import CaseError, load_case
 from cases.results import ResultsFolder, atomic_write_text
 from cases.scenes import GRAVITY
-from cases.sensors import SurgeFront
+from cases.sensors import PenetrationSensor, SurgeFront
 from sph.model import BlowUp, Model
 from sph.particles import boundary_rows
 from sph.simulation import Simulation
@@ -117,8 +117,10 @@ def front_errors(t_star, z_star, ref_t, ref_z):
     return float(np.sqrt(np.mean(rel**2))), float(np.max(np.abs(rel))), int(rel.size)
 
 
-def run_collapse(case, out_dir, allow_coarse=False, progress=True):
-    """Run the collapse, compare its front with the data, write the results folder."""
+def run_collapse(case, out_dir, allow_coarse=False, progress=True, stop_at_penetration=True):
+    """Run the collapse, compare its front with the data, write the results folder.
+
+    stop_at_penetration: as in comparison.validation.dambreak.run_dambreak."""
     out_dir = Path(out_dir)
     d = case.sph.particle_spacing
     width = case.scene.column_width
@@ -131,8 +133,10 @@ def run_collapse(case, out_dir, allow_coarse=False, progress=True):
     for line in model.report.lines():
         print(line)
     front = SurgeFront("front", case.run.sample_interval, d)
-    simulation = Simulation(model, results, [front], case.run.end_time,
-                            solids=case.scene.solids(boundary_rows(case.sph.smoothing_ratio) * d),
+    solids = case.scene.solids(boundary_rows(case.sph.smoothing_ratio) * d)
+    penetration = PenetrationSensor("penetration", solids, case.run.sample_interval, d)
+    simulation = Simulation(model, results, [front, penetration], case.run.end_time,
+                            solids=solids if stop_at_penetration else (),
                             snapshot_interval_s=case.run.snapshot_interval,
                             checkpoint_interval_s=case.run.checkpoint_interval, progress=progress)
     try:
@@ -142,6 +146,7 @@ def run_collapse(case, out_dir, allow_coarse=False, progress=True):
         outcome, failure = simulation.outcome, str(err)
     rows = np.array(results.series["front"].rows, dtype=np.float64)
     t, z = rows[:, 0], rows[:, 1]
+    pen = np.array(results.series["penetration"].rows, dtype=np.float64).reshape(-1, 3)
     # the data's range ends before the front reaches the right wall; cut there
     reach = case.scene.width - 2.0 * d
     z = np.where(np.maximum.accumulate(z) < reach, z, np.nan)
@@ -173,6 +178,9 @@ def run_collapse(case, out_dir, allow_coarse=False, progress=True):
         "front_rel_rms_error": {"martin_moyce": figures["front_rel_rms_error_martin_moyce"],
                                 "koshizuka_oka": figures["front_rel_rms_error_koshizuka_oka"]},
         **figures,
+        "stop_at_penetration": stop_at_penetration,
+        "wall_penetrations_max": int(pen[:, 1].max()) if pen.size else 0,
+        "wall_penetration_depth_max_m": float(pen[:, 2].max()) if pen.size else 0.0,
         "particles": int(model.pa.fluid_idx.size),
         "wall_particles": int(model.pa.boundary_idx.size),
         "steps": outcome.steps, "simulated_time_s": outcome.simulated_time_s,

@@ -48,7 +48,8 @@ import numpy as np
 from cases import CaseError, Rectangle, load_case
 from cases.results import ResultsFolder, atomic_write_text
 from cases.scenes import GRAVITY
-from cases.sensors import BoxSensor, DepthProbe, SensorOnView, SurgeFront, WallPressureSensor
+from cases.sensors import (BoxSensor, DepthProbe, PenetrationSensor, SensorOnView, SurgeFront,
+                           WallPressureSensor)
 from sph.model import BlowUp, Model
 from sph.particles import boundary_rows
 from sph.simulation import Simulation
@@ -269,8 +270,13 @@ def analyse(case, t, columns):
     return out, t_star, filtered
 
 
-def run_dambreak(case, out_dir, allow_coarse=False, progress=True, snapshots=True):
-    """Run the dam break, compare with Zhou et al. (1999), write the results folder."""
+def run_dambreak(case, out_dir, allow_coarse=False, progress=True, snapshots=True,
+                 stop_at_penetration=True):
+    """Run the dam break, compare with Zhou et al. (1999), write the results folder.
+
+    stop_at_penetration: the run loop's check, which stops the run at the first fluid
+    particle more than half a spacing inside a wall; False lets the run go on and
+    counts such particles (PenetrationSensor: wall_penetrations_max in the summary)."""
     out_dir = Path(out_dir)
     build_started = time.time()
     model = Model.from_case(case, allow_coarse=allow_coarse)
@@ -282,8 +288,10 @@ def run_dambreak(case, out_dir, allow_coarse=False, progress=True, snapshots=Tru
         print(line)
     sensors = sensors_for(case, model)
     d = case.sph.particle_spacing
+    solids = case.scene.solids(boundary_rows(case.sph.smoothing_ratio) * d)
+    sensors.append(PenetrationSensor("penetration", solids, case.run.sample_interval, d))
     simulation = Simulation(model, results, sensors, case.run.end_time,
-                            solids=case.scene.solids(boundary_rows(case.sph.smoothing_ratio) * d),
+                            solids=solids if stop_at_penetration else (),
                             snapshot_interval_s=case.run.snapshot_interval if snapshots else 0.0,
                             checkpoint_interval_s=case.run.checkpoint_interval, progress=progress)
     try:
@@ -302,6 +310,8 @@ def run_dambreak(case, out_dir, allow_coarse=False, progress=True, snapshots=Tru
         "p2_wall": _column(results, "p2_wall", "pressure_pa"),
         "front": _column(results, "front", "front_m"),
     }
+    penetrations = _column(results, "penetration", "count")
+    penetration_depth = _column(results, "penetration", "depth_max_m")
     figures, t_star, filtered = analyse(case, t, columns)
     columns.update(filtered)
     scene = case.scene
@@ -316,6 +326,11 @@ def run_dambreak(case, out_dir, allow_coarse=False, progress=True, snapshots=Tru
         "density_filter": f"{case.sph.density_filter} every {case.sph.density_filter_period} steps",
         "raw_clock_offset_s": RAW_CLOCK_OFFSET_S,
         **figures,
+        "stop_at_penetration": stop_at_penetration,
+        "wall_penetrations_max": int(penetrations.max()) if penetrations.size else 0,
+        "wall_penetration_samples": int(np.count_nonzero(penetrations)),
+        "wall_penetration_depth_max_m": (float(penetration_depth.max())
+                                         if penetration_depth.size else 0.0),
         "particles": int(model.pa.fluid_idx.size),
         "wall_particles": int(model.pa.boundary_idx.size),
         "steps": outcome.steps, "simulated_time_s": outcome.simulated_time_s,

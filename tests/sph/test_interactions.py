@@ -358,24 +358,45 @@ def test_filter_reduces_random_noise(shepard, bound):
 
 # (d) boundary extrapolation ----------------------------------------------------------------
 
-def test_wall_pressure_is_the_hydrostatic_continuation():
+def hydrostatic_wall_check(model, which):
+    """|P_k - rho0 g d_k| of the wall particles `which` sees fluid, and the bound on it."""
+    pa, prm = model.pa, model.prm
+    expected = prm.rho0 * 9.81 * (DEPTH - pa.z[which])  # rho0 |g| depth at its own depth
+    # P_k = <P_j + rho_j g . (x_k - x_j)>_W (physics.md, corrected form; Adami et al. 2012);
+    # with P_j = rho0 g d_j the error is <(rho_j - rho0) g (z_j - z_k)>_W
+    # <= (rho0 g H / c^2) g (2 h) = 0.29 Pa here (0.06 % of rho0 g H)
+    bound = prm.rho0 * 9.81 * DEPTH / prm.c**2 * 9.81 * 2.0 * prm.h
+    return np.abs(pa.p[which] - expected), bound
+
+
+def test_bed_pressure_under_the_fluid_is_the_hydrostatic_continuation():
+    model = tank()
+    pa, prm = model.pa, model.prm
+    call_boundary_flow(model)
+    b = pa.boundary_idx
+    bed = b[(pa.shepard_sum[b] > 0.0) & (pa.z[b] < 0.0) & (pa.x[b] > 0.0) & (pa.x[b] < WIDTH)]
+    assert bed.size == 40  # two bed rows see the fluid
+    err, bound = hydrostatic_wall_check(model, bed)
+    assert np.max(err) < bound, (np.max(err), bound)  # observed 0.23 Pa
+    assert np.all(pa.p[bed] > prm.rho0 * 9.81 * DEPTH)  # below the fluid's bottom
+    # density from the equation of state, the corrected form rho0 + P / c^2
+    assert np.allclose(pa.rho[bed], prm.rho0 + pa.p[bed] / prm.c**2, rtol=0.0, atol=1e-12)
+
+
+def test_wall_pressure_is_the_hydrostatic_continuation_on_every_wall():
+    # side walls and the corners too: a fluid at rest against a vertical wall is in
+    # hydrostatic balance along the wall, so the continuation needs g's component along
+    # the wall as well (physics.md: P_k = P_i + rho_i g . (x_k - x_i), the full vector)
     model = tank()
     pa, prm = model.pa, model.prm
     call_boundary_flow(model)
     b = pa.boundary_idx
     seen = b[pa.shepard_sum[b] > 0.0]
     assert seen.size > 100
-    expected = prm.rho0 * 9.81 * (DEPTH - pa.z[seen])  # rho0 |g| depth at its own depth
-    # P_k = <P_j + rho_j g . (x_k - x_j)>_W; with P_j = rho0 g d_j the error is
-    # <(rho_j - rho0) g (z_j - z_k)>_W <= (rho0 g H / c^2) g (2 h) = 0.29 Pa here
-    bound = prm.rho0 * 9.81 * DEPTH / prm.c**2 * 9.81 * 2.0 * prm.h
-    err = np.abs(pa.p[seen] - expected)
-    assert np.max(err) < bound, (np.max(err), bound)
-    assert np.max(err) < 1e-3 * prm.rho0 * 9.81 * DEPTH  # 0.1 % of the bottom pressure
-    # the bed under the fluid: positive, and the largest at the deepest row
-    bed = seen[pa.z[seen] < 0.0]
-    assert np.all(pa.p[bed] > prm.rho0 * 9.81 * DEPTH)
-    # density from the equation of state, the corrected form rho0 + P / c^2
+    err, bound = hydrostatic_wall_check(model, seen)
+    worst = seen[np.argmax(err)]
+    assert np.max(err) < bound, (np.max(err), bound, pa.x[worst] / SPACING,
+                                 pa.z[worst] / SPACING)
     assert np.allclose(pa.rho[seen], prm.rho0 + pa.p[seen] / prm.c**2, rtol=0.0, atol=1e-12)
     # wall particles out of the fluid's reach: at rest, zero pressure, rho0
     far = b[pa.shepard_sum[b] == 0.0]
@@ -436,28 +457,49 @@ def test_wall_normals_of_side_walls_are_horizontal():
 
 # momentum: a fluid at rest ------------------------------------------------------------------
 
-def test_pressure_gradient_balances_gravity_at_rest():
-    # stiff fluid (c = 1000 m/s, g H / c^2 = 5e-7): the residual acceleration of every
-    # particle with a full support (walls included) is the lattice moment error,
-    # a_z = g (1 - |M|) = 0.0092 g. Tolerance 1e-4 g around it; a_x = 0 by symmetry.
-    model = tank(extra="sound_speed_m_s = 1000.0")
+def rest_accelerations(extra):
+    """(model, fluid particles 2 h below the surface and 2 h from the side walls, the
+    other fluid particles 2 h below the surface: next to a side wall or in a corner)."""
+    model = tank(extra=extra)
     pa, prm = model.pa, model.prm
     f = pa.fluid_idx
     below = f[pa.z[f] < DEPTH - 2.0 * prm.h]
+    away = below[(pa.x[below] > 2.0 * prm.h) & (pa.x[below] < WIDTH - 2.0 * prm.h)]
+    return model, away, np.setdiff1d(below, away)
+
+
+def test_pressure_gradient_balances_gravity_at_rest():
+    # stiff fluid (c = 1000 m/s, g H / c^2 = 5e-7): the residual acceleration of every
+    # particle with a full lattice support (the bed rows included) is the lattice moment
+    # error, a_z = g (1 - |M|) = -0.0092 g. Tolerance 1e-4 g around it; a_x = 0 by symmetry.
+    model, away, _ = rest_accelerations("sound_speed_m_s = 1000.0")
+    pa, prm = model.pa, model.prm
     residual = prm.gz * (1.0 - lattice_moment())
-    assert np.max(np.abs(pa.az[below] - residual)) < 1e-4 * 9.81
-    assert np.max(np.abs(pa.ax[below])) < 1e-4 * 9.81
+    assert np.max(np.abs(pa.az[away] - residual)) < 1e-4 * 9.81  # observed 1.8e-6 g
+    assert np.max(np.abs(pa.ax[away])) < 1e-4 * 9.81
+
+
+def test_pressure_gradient_balances_gravity_at_rest_next_to_side_walls():
+    # the same next to the side walls and in the bottom corners: the extrapolated wall
+    # pressure continues the hydrostatic field, so these particles see a full hydrostatic
+    # lattice too (observed 2e-6 g at c = 1000 m/s)
+    model, _, near = rest_accelerations("sound_speed_m_s = 1000.0")
+    pa, prm = model.pa, model.prm
+    assert near.size >= 2 * 2 * 15
+    residual = prm.gz * (1.0 - lattice_moment())
+    worst = near[np.argmax(np.abs(pa.az[near] - residual))]
+    assert np.max(np.abs(pa.az[near] - residual)) < 1e-4 * 9.81, (
+        pa.az[worst], pa.x[worst] / SPACING, pa.z[worst] / SPACING)
+    assert np.max(np.abs(pa.ax[near])) < 1e-4 * 9.81, np.max(np.abs(pa.ax[near]))
 
 
 def test_pressure_gradient_balances_gravity_at_rest_default_sound_speed():
     # default c = 10 sqrt(2 g H) = 10 m/s: the weak compressibility adds ~4 g H / c^2
     # (rho0/rho and the gradient of P / rho^2, each ~2 eps) to the lattice error:
     # bound g (0.0092 + 4 g H / c^2 + 0.005) = 0.034 g (observed 0.027 g)
-    model = tank()
+    model, away, _ = rest_accelerations("")
     pa, prm = model.pa, model.prm
-    f = pa.fluid_idx
-    below = f[pa.z[f] < DEPTH - 2.0 * prm.h]
     bound = 9.81 * (0.0092 + 4.0 * 9.81 * DEPTH / prm.c**2 + 0.005)
-    assert np.max(np.abs(pa.az[below])) < bound
-    assert np.max(np.abs(pa.ax[below])) < 1e-3 * 9.81
+    assert np.max(np.abs(pa.az[away])) < bound
+    assert np.max(np.abs(pa.ax[away])) < 1e-3 * 9.81
     assert set(np.unique(pa.kind)) == {FLUID, BOUNDARY}

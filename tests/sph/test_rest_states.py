@@ -92,3 +92,32 @@ end_time_s = 1.0
         model.advance_to(0.1 * k)
         means.append(abs(model.view().u.mean()))
     assert max(means) < creep, (means, creep)
+
+
+def test_layer_on_a_free_slip_bed_accelerates_as_a_plug():
+    # no shear anywhere: the mean velocity grows as g sin(theta) t exactly
+    slope_deg, spacing = 5.0, 0.0025
+    case = loads_case(f"""
+name = "free-slip"
+[material]
+kind = "fluid"
+density_kg_m3 = 1000.0
+consistency_pa_sn = 0.5
+[scene]
+kind = "periodic-channel"
+slope_deg = {slope_deg!r}
+length_m = 0.05
+fluid_depth_m = 0.02
+bed_slip = "free-slip"
+[sph]
+particle_spacing_m = {spacing!r}
+[run]
+end_time_s = 0.2
+""")
+    model = Model.from_case(case)
+    model.advance_to(0.2)
+    view = model.view()
+    expected = GRAVITY * math.sin(math.radians(slope_deg)) * 0.2
+    assert view.u.mean() == pytest.approx(expected, rel=0.01)
+    # plug: the layer moves as one body (spread below 1 % of the mean)
+    assert view.u.std() < 0.01 * expected

@@ -1,0 +1,95 @@
+"""Dam break against Zhou et al. (1999): analysis rules and a coarse (30 mm) run.
+
+Shared data: zhou1999_openmps (time since release t = t_raw - 3.41 s).
+"""
+import contextlib
+import io
+import json
+import math
+
+import numpy as np
+import pytest
+
+from cases.scenes import GRAVITY
+from comparison.cli import main
+from comparison.validation import dambreak
+
+RHO_G_H = 1000.0 * GRAVITY * 0.6
+IMPACT_TOLERANCE_STAR = 0.1  # issue 3: first rise within 0.1 in t* of the experiment
+
+
+@pytest.mark.unit
+def test_experiment_first_rise_and_peak():
+    exp = dambreak.experiment()
+    t_star, p = exp["p2"][1], exp["p2"][2]
+    # the gate opening left spikes up to 930 Pa at t* ~ 0.5: the rule must skip them
+    assert p[(t_star > 0.4) & (t_star < 0.7)].max() > 0.1 * RHO_G_H
+    rise = dambreak.first_rise(t_star, p, 0.1 * RHO_G_H)
+    assert rise == pytest.approx(2.51, abs=0.01)
+    peak_t, peak = dambreak.first_peak(t_star, p, rise)
+    assert 2.6 < peak_t < 3.0 and 3500.0 < peak < 4500.0
+
+
+@pytest.mark.unit
+def test_first_rise_needs_the_median_of_the_next_window_above_threshold():
+    t = np.linspace(0.0, 4.0, 4001)
+    p = np.where(t >= 2.5, 3000.0, 0.0)
+    p[500] = 5000.0                         # a lone spike at t* = 0.5
+    p[(t >= 2.5) & (t < 2.6) & (np.arange(t.size) % 3 == 0)] = -2000.0  # noisy rise
+    assert dambreak.first_rise(t, p, 600.0) == pytest.approx(2.5, abs=1e-9)
+    assert math.isnan(dambreak.first_rise(t, np.zeros_like(t), 600.0))
+
+
+@pytest.mark.unit
+def test_moving_average_and_rms_error():
+    values = np.array([0.0, 0.0, 3.0, 0.0, 0.0])
+    assert dambreak.moving_average(values, 3).tolist() == [0.0, 1.0, 1.0, 1.0, 0.0]
+    t = np.linspace(0.0, 10.0, 101)
+    assert dambreak.rms_error(t, t, [1.0, 2.0, 7.0], [1.5, 2.5, 0.0], 0.0, 6.0) == \
+        pytest.approx(0.5)
+
+
+@pytest.mark.unit
+def test_case_rounds_the_tank_to_whole_spacings():
+    case = dambreak.dambreak_case(0.03)
+    assert case.scene.width == pytest.approx(3.21) and case.scene.height == pytest.approx(1.8)
+    assert case.scene.column_width == 1.2 and case.scene.column_height == 0.6
+    assert dambreak.dambreak_case().scene.width == pytest.approx(3.22)
+    with pytest.raises(Exception, match="whole number of spacings"):
+        dambreak.dambreak_case(0.07)
+
+
+@pytest.fixture(scope="module")
+def coarse_run(tmp_path_factory):
+    """`flume validate dambreak` at 30 mm up to t* = 3.2 (0.79 s), JSON on the last line."""
+    out = tmp_path_factory.mktemp("dambreak30")
+    stdout = io.StringIO()
+    with contextlib.redirect_stdout(stdout):
+        code = main(["validate", "dambreak", "--spacing", "0.03", "--end-time", "0.79",
+                     "--json", "--out", str(out), "--quiet", "--no-snapshots", "--threads", "1"])
+    lines = stdout.getvalue().strip().splitlines()
+    return code, json.loads(lines[-1]), out
+
+
+@pytest.mark.validation
+def test_coarse_dambreak_first_impact_time(coarse_run):
+    code, summary, _ = coarse_run
+    assert code == 0, summary.get("failure")
+    assert summary["first_impact_time_star_exp"] == pytest.approx(2.51, abs=0.01)
+    error = summary["first_impact_time_star_sim"] - summary["first_impact_time_star_exp"]
+    assert abs(error) <= IMPACT_TOLERANCE_STAR, summary
+
+
+@pytest.mark.e2e
+def test_coarse_dambreak_writes_the_results_folder(coarse_run):
+    _, summary, out = coarse_run
+    for key in ("h1_rms_error_m", "h2_rms_error_m", "p_rms_error_pa",
+                "first_impact_time_star_sim", "first_impact_time_star_exp", "p_first_peak_pa",
+                "particles", "steps", "wall_time_s", "particle_steps_per_s"):
+        assert key in summary
+    assert summary["particles"] == 800 and summary["plate_x_m"] == pytest.approx(3.21)
+    for name in ("dambreak_series.csv", "h1.png", "h2.png", "p2.png", "front.png",
+                 "summary.json", "case.toml", "experiment_p2.csv"):
+        assert (out / name).is_file(), name
+    header = (out / "dambreak_series.csv").read_text().splitlines()[0].split(",")
+    assert header[:2] == ["time_s", "time_star"] and "p2_box_filtered_pa" in header
