@@ -207,8 +207,8 @@ def test_rewriting_a_snapshot_index_replaces_its_entry(tmp_path):
 @pytest.mark.xfail(strict=True, reason=(
     "BUG (cases/results.py write_snapshot): unlike atomic_write_text it has no cleanup: "
     "when np.savez_compressed fails (disk full, Ctrl-C) the mkstemp file "
-    "snapshots/tmpXXXXXXXX.npz stays behind (and a failing pointsToVTK leaves "
-    "snapshots/.tmp_particles_NNNNN.vtu)"))
+    "snapshots/tmpXXXXXXXX.npz stays behind (by reading, a failing pointsToVTK would "
+    "likewise leave snapshots/.tmp_particles_NNNNN.vtu)"))
 def test_failed_snapshot_leaves_no_temp_file(tmp_path, monkeypatch):
     folder = ResultsFolder(tmp_path)
     folder.write_snapshot(0, 0.0, snapshot_fields(5, 0))

@@ -80,9 +80,14 @@ length_m = 0.05
 fluid_depth_m = {depth!r}
 [sph]
 particle_spacing_m = {spacing!r}
+viscosity_max_pa_s = 100.0
 [run]
 end_time_s = 1.0
 """)
+    # eta_max = 100 Pa s (creep bound 0.38 mm/s). With the default ceiling (37 Pa s,
+    # 1 % of the film's shear rate) the shear-rate noise of the particles (|eps_xx| about
+    # 0.06 1/s) is within a factor 3 of the ceiling's shear rate and the measured mean
+    # creep reaches 0.84-1.15 times the bound: the regularisation is then noise-limited.
     model = Model.from_case(case)
     eta_max = model.prm.viscosity_max
     # creep of a whole layer at eta_max: the most the regularisation allows
