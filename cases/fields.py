@@ -51,8 +51,11 @@ def check_value(context, meta, value):
         if value not in meta["choices"]:
             raise CaseError(f"{key} = {value!r}: not allowed; allowed: {allowed_text(meta)}")
         return
-    if isinstance(value, bool):
-        return
+    if meta["unit"] == "count":
+        if isinstance(value, bool) or not isinstance(value, int):
+            raise CaseError(f"{key} = {value!r}: not a whole number; allowed: {allowed_text(meta)}")
+    elif isinstance(value, bool) or not isinstance(value, (int, float)):
+        raise CaseError(f"{key} = {value!r}: not a number; allowed: {allowed_text(meta)}")
     if isinstance(value, (int, float)):
         if not math.isfinite(value):
             raise CaseError(f"{key} = {value!r}: not finite; allowed: {allowed_text(meta)}")

@@ -29,11 +29,19 @@ def atomic_write_text(path, text):
     try:
         with os.fdopen(fd, "w") as handle:
             handle.write(text)
+        # mkstemp makes the file owner-only; results are meant to be shared
+        os.chmod(tmp, 0o666 & ~_umask())
         os.replace(tmp, path)
     except BaseException:
         if os.path.exists(tmp):
             os.unlink(tmp)
         raise
+
+
+def _umask():
+    mask = os.umask(0)
+    os.umask(mask)
+    return mask
 
 
 def atomic_write_json(path, obj):
@@ -150,12 +158,19 @@ class ResultsFolder:
         data = {k: np.ascontiguousarray(v, dtype=np.float64) for k, v in fields.items()
                 if k not in ("x", "z")}
         tmp_stem = folder / f".tmp_{stem}"
-        pointsToVTK(str(tmp_stem), x, z, np.zeros_like(x), data=data)
-        os.replace(f"{tmp_stem}.vtu", folder / f"{stem}.vtu")
         fd, tmp = tempfile.mkstemp(dir=folder, suffix=".npz")
         os.close(fd)
-        np.savez_compressed(tmp, time_s=time_s, **{k: np.asarray(v) for k, v in fields.items()})
-        os.replace(tmp, folder / f"{stem}.npz")
+        try:
+            pointsToVTK(str(tmp_stem), x, z, np.zeros_like(x), data=data)
+            os.replace(f"{tmp_stem}.vtu", folder / f"{stem}.vtu")
+            np.savez_compressed(tmp, time_s=time_s,
+                                **{k: np.asarray(v) for k, v in fields.items()})
+            os.chmod(tmp, 0o666 & ~_umask())
+            os.replace(tmp, folder / f"{stem}.npz")
+        finally:
+            for leftover in (tmp, f"{tmp_stem}.vtu"):
+                if os.path.exists(leftover):
+                    os.unlink(leftover)
         self._snapshot_entries = [e for e in self._snapshot_entries if e[0] != index]
         self._snapshot_entries.append((index, time_s, f"{stem}.vtu"))
         entries = "\n".join(

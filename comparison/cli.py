@@ -88,6 +88,17 @@ def cmd_bench_sph(args):
     return 0
 
 
+def cmd_show(args):
+    from cases import load_case
+    from comparison.show import draw_scene
+
+    case = load_case(args.case)
+    out = Path(args.out or f"results/{case.name}_scene.png")
+    draw_scene(case, out)
+    print(f"scene drawn: {out}")
+    return 0
+
+
 def build_parser():
     parser = argparse.ArgumentParser(prog="flume", description=__doc__)
     sub = parser.add_subparsers(dest="command", required=True)
@@ -146,6 +157,11 @@ def build_parser():
     collapse.add_argument("--threads", type=int, help="numba threads")
     collapse.add_argument("--quiet", action="store_true", help="no progress bar")
     collapse.set_defaults(func=cmd_validate_collapse)
+
+    show = sub.add_parser("show", help="draw a case's scene (PNG) from the case alone")
+    show.add_argument("case", help="case file or shipped case name")
+    show.add_argument("--out", help="PNG path")
+    show.set_defaults(func=cmd_show)
 
     bench = sub.add_parser("bench", help="speed benchmarks (figures, never pass/fail)")
     bsub = bench.add_subparsers(dest="benchmark", required=True)

@@ -47,10 +47,9 @@ def extrapolate_boundary_flow(x, z, u, w, rho, p, kind, normal_x, normal_z, slip
 
     u_k = 2 u_wall - u~ (no-slip: both components reversed) or u~ - 2 (u~.n) n
     (free-slip: tangential kept), u~ the Shepard average of the fluid velocity;
-    P_k = (sum P_j W + (g.n)(n . sum rho_j (x_k - x_j) W)) / sum W, the continuous
-    hydrostatic gradient of physics.md's corrected form, taken along the wall
-    normal n (a free-slip bed carries fluid accelerating along it, where g's
-    tangential part is not balanced by pressure); rho_k = rho0 + P_k / c^2.
+    P_k = (sum P_j W + g . sum rho_j (x_k - x_j) W) / sum W (continuous hydrostatic
+    gradient, the corrected form of physics.md; the full g: the neighbours sit at
+    other heights along a side wall too), rho_k = rho0 + P_k / c^2.
     The walls are at rest. shepard_sum[k] keeps sum W for the stress pass.
     """
     support = KERNEL_SUPPORT * h
@@ -89,10 +88,7 @@ def extrapolate_boundary_flow(x, z, u, w, rho, p, kind, normal_x, normal_z, slip
                 un = ut * normal_x[k] + wt * normal_z[k]
                 u[k] = ut - 2.0 * un * normal_x[k]
                 w[k] = wt - 2.0 * un * normal_z[k]
-            # hydrostatic continuation along the wall normal only: along the wall the
-            # fluid need not be in hydrostatic balance (it flows down a tilted bed)
-            gn = gx * normal_x[k] + gz * normal_z[k]
-            p[k] = (sp + gn * (normal_x[k] * srx + normal_z[k] * srz)) / sw
+            p[k] = (sp + gx * srx + gz * srz) / sw
             rho[k] = rho0 + p[k] / (c * c)
         else:
             u[k] = 0.0

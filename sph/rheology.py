@@ -22,7 +22,8 @@ def herschel_bulkley_viscosity(shear_rate, yield_stress, consistency, flow_index
     if shear_rate <= 0.0:
         if yield_stress > 0.0 or flow_index < 1.0:
             return viscosity_max, True
-        eta = consistency
+        # the limit of K gamma^(n-1) at rest: K for n = 1, 0 for shear thickening
+        eta = consistency if flow_index == 1.0 else 0.0
     else:
         eta = yield_stress / shear_rate + consistency * shear_rate ** (flow_index - 1.0)
     if eta >= viscosity_max:

@@ -105,7 +105,8 @@ def run_film(case, out_dir, allow_coarse=False, progress=True, threads=None):
         "u_plug_m_s": u_plug, "u_plug_analytic_m_s": u_plug_analytic,
         "u_plug_rel_error": (u_plug - u_plug_analytic) / u_plug_analytic,
         "profile_rel_l2_error": l2,
-        "sound_speed_m_s": model.prm.c, "viscosity_max_pa_s": model.prm.viscosity_max,
+        "sound_speed_m_s": model.prm.c, "viscosity_max_pa_s": (model.prm.viscosity_max
+                               if math.isfinite(model.prm.viscosity_max) else None),
         "viscous_operator": case.sph.viscous_operator, "threads": model.threads,
         "particles": int(model.pa.fluid_idx.size), "wall_particles": int(model.pa.boundary_idx.size),
         "steps": outcome.steps, "simulated_time_s": outcome.simulated_time_s,

@@ -268,28 +268,18 @@ def test_tank_column_wider_than_the_tank_is_refused():
         Tank(width=1.0, height=0.2, column_width=0.5, column_height=0.25)
 
 
-@pytest.mark.xfail(strict=True, reason=(
-    "BUG (cases/fields.py check_value): a string for a numeric key passes unchecked "
-    "(material.density_kg_m3 = \"1000\" loads, density = '1000'); it should fail naming "
-    "the key, the value and the allowed range"))
 def test_text_for_a_number_is_refused():
     text = replace_line(FLUID_CASE, "density_kg_m3 = 1000.0", 'density_kg_m3 = "1000"')
     with pytest.raises(CaseError, match="material.density_kg_m3"):
         loads_case(text)
 
 
-@pytest.mark.xfail(strict=True, reason=(
-    "BUG (cases/fields.py check_value): booleans skip the range check, so "
-    "material.density_kg_m3 = true loads as density True (= 1)"))
 def test_boolean_for_a_number_is_refused():
     text = replace_line(FLUID_CASE, "density_kg_m3 = 1000.0", "density_kg_m3 = true")
     with pytest.raises(CaseError, match="material.density_kg_m3"):
         loads_case(text)
 
 
-@pytest.mark.xfail(strict=True, reason=(
-    "BUG (cases/fields.py): 'count' fields are not checked to be whole numbers: "
-    "sph.density_filter_period_steps = 20.5 (and dem.ranks = 1.5, dem.seed = 10001.5) load"))
 def test_fractional_count_is_refused():
     text = replace_line(FLUID_CASE, "particle_spacing_m = 0.00125",
                         "particle_spacing_m = 0.00125\ndensity_filter_period_steps = 20.5")

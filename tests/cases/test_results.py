@@ -95,11 +95,6 @@ def test_interrupted_write_leaves_no_temp_file(tmp_path, monkeypatch):
     assert list(tmp_path.iterdir()) == []
 
 
-@pytest.mark.xfail(strict=True, reason=(
-    "DEFECT (cases/results.py atomic_write_text): tempfile.mkstemp creates the file 0600 and "
-    "the rename keeps it, so case.toml, summary.json, sensors/*.csv, particles.pvd and the "
-    ".npz are readable by their owner only, while an ordinary open() (and the .vtu) gives "
-    "0666 & ~umask (0644 with umask 022)"))
 def test_atomic_write_gives_ordinary_permissions(tmp_path):
     old = os.umask(0o022)
     try:
@@ -204,11 +199,6 @@ def test_rewriting_a_snapshot_index_replaces_its_entry(tmp_path):
     assert np.load(tmp_path / "snapshots" / "particles_00001.npz")["x"].size == 7
 
 
-@pytest.mark.xfail(strict=True, reason=(
-    "BUG (cases/results.py write_snapshot): unlike atomic_write_text it has no cleanup: "
-    "when np.savez_compressed fails (disk full, Ctrl-C) the mkstemp file "
-    "snapshots/tmpXXXXXXXX.npz stays behind (by reading, a failing pointsToVTK would "
-    "likewise leave snapshots/.tmp_particles_NNNNN.vtu)"))
 def test_failed_snapshot_leaves_no_temp_file(tmp_path, monkeypatch):
     folder = ResultsFolder(tmp_path)
     folder.write_snapshot(0, 0.0, snapshot_fields(5, 0))

@@ -34,3 +34,10 @@ def test_validate_film_json(tmp_path):
     assert on_disk["schema_version"] == 1 and on_disk["steps"] == summary["steps"]
     assert (tmp_path / "r" / "versions.json").exists()
     assert (tmp_path / "r" / "case.toml").exists()
+
+
+@pytest.mark.parametrize("case", ["mud_flume", "grain_flume", "film_hb"])
+def test_show_draws_every_shipped_scene(case, tmp_path):
+    out = flume("show", case, "--out", str(tmp_path / "scene.png"), cwd=tmp_path)
+    assert out.returncode == 0, out.stderr
+    assert (tmp_path / "scene.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"

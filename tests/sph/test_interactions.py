@@ -358,6 +358,9 @@ def test_filter_reduces_random_noise(shepard, bound):
 
 # (d) boundary extrapolation ----------------------------------------------------------------
 
+
+
+
 def hydrostatic_wall_check(model, which):
     """|P_k - rho0 g d_k| of the wall particles `which` sees fluid, and the bound on it."""
     pa, prm = model.pa, model.prm
@@ -436,15 +439,11 @@ def test_free_slip_wall_keeps_the_tangential_velocity():
     assert np.allclose(pa.w[bed], 0.21, rtol=0, atol=1e-14)
 
 
-@pytest.mark.xfail(strict=True, reason=(
-    "BUG (sph/particles.py _outward_normals): a wall particle's normal is that of the "
-    "nearest face of its own rectangle, even a face shared with another solid: the "
-    "left-wall particle at (-1.5 delta, 0.5 delta) and the right-wall particles at "
-    "(W + 0.5 delta, 0.5 delta) (next to the fluid; a float tie with the x face) and "
-    "(W + 1.5 delta, 0.5 delta) get (0, -1), the face they share with the bed, instead "
-    "of (+-1, 0), so a free-slip wall would mirror the wrong velocity component there "
-    "(latent: every scene's solids are no-slip today)"))
 def test_wall_normals_of_side_walls_are_horizontal():
+    # regression: before 8d00d31 the normal was that of the nearest face of the particle's
+    # own rectangle, so side-wall particles at z = 0.5 delta (next to the fluid) took
+    # (0, -1), the face they share with the bed, and a free-slip wall mirrored the wrong
+    # component there
     model = tank()
     pa = model.pa
     b = pa.boundary_idx

@@ -78,10 +78,6 @@ def test_zero_shear_rate_gives_the_ceiling(tau_c, n):
     assert eta == 123.0 and capped
 
 
-@pytest.mark.xfail(strict=True, reason=(
-    "BUG: for a shear-thickening power law (tau_c = 0, n > 1) herschel_bulkley_viscosity "
-    "returns K at gamma = 0, but K gamma^(n-1) -> 0 as gamma -> 0: the law is discontinuous "
-    "at rest (e.g. K = 3.6, n = 1.5: eta(0) = 3.6, eta(1e-12) = 3.6e-6)"))
 def test_shear_thickening_is_continuous_at_rest():
     eta0, _ = herschel_bulkley_viscosity(0.0, 0.0, K, 1.5, math.inf)
     eta_small, _ = herschel_bulkley_viscosity(1e-12, 0.0, K, 1.5, math.inf)
