@@ -17,7 +17,10 @@ class SphNumerics:
     the share of the mean shear rate below which the default eta_max stops
     representing the yield stress; min_layers across the film or gate opening;
     viscous_operator: "laplacian" (Morris pair form with the Herschel-Bulkley
-    viscosity) or "stress" (divergence of tau, physics.md's form).
+    viscosity) or "stress" (divergence of tau, physics.md's form);
+    wall_repulsion_radius [fraction of delta] and wall_repulsion_strength [fraction
+    of c^2] of the last-resort wall repulsion (0: none), which acts only on a
+    particle that has crossed a wall surface.
     """
 
     particle_spacing: float = quantity("particle_spacing_m", "m", low=1e-5, high=1.0)
@@ -41,6 +44,10 @@ class SphNumerics:
     min_layers: int = quantity("min_layers", "count", low=1, high=1000, default=4)
     viscous_operator: str = quantity("viscous_operator", "", choices=("laplacian", "stress"),
                                      default="laplacian")
+    wall_repulsion_radius: float = quantity("wall_repulsion_radius", "", low=0.0, high=1.0,
+                                            default=0.75)
+    wall_repulsion_strength: float = quantity("wall_repulsion_strength", "", low=0.0, high=10.0,
+                                              default=0.05)
 
     def __post_init__(self):
         check_dataclass(self, "sph")

@@ -156,7 +156,7 @@ class Flume:
     gate_opening: float = quantity("gate_opening_m", "m", low=0.0, high=5.0, low_inclusive=False,
                                    default=0.025)
     gate_wall_thickness: float = quantity("gate_wall_thickness_m", "m", low=0.0, high=1.0,
-                                          low_inclusive=False, default=0.01)
+                                          low_inclusive=False, default=0.015)
     obstacle_position: float = quantity("obstacle_position_m", "m", low=0.0, high=100.0,
                                         low_inclusive=False, default=2.0)
     obstacle_height: float | None = quantity("obstacle_height_m", "m", low=0.0, high=10.0,
@@ -244,6 +244,24 @@ class Flume:
     def fluid_layers(self, particle_spacing):
         """Particle layers across the gate opening."""
         return self.gate_opening / particle_spacing
+
+    def wall_sensor_boxes(self, sensor_thickness, transducer_height=0.01):
+        """The wall sensors against the obstacle's upstream face (physics.md section 4).
+
+        Returns {name: Rectangle}: 'global' over the whole wall height, 'foot' [0, 10 mm],
+        'centre' 10 mm centred on H/2 and 'top' [H - 10 mm, H] (they overlap on walls
+        lower than 30 mm, as the study kept them); thickness sensor_thickness [m] along x.
+        """
+        height = self.obstacle_height
+        if height is None:
+            raise CaseError("scene.obstacle_height_m: missing; wall sensors need an obstacle")
+        x1 = self.obstacle_position
+        x0 = x1 - sensor_thickness
+        tall = min(transducer_height, height)
+        return {"global": Rectangle(x0, x1, 0.0, height),
+                "foot": Rectangle(x0, x1, 0.0, tall),
+                "centre": Rectangle(x0, x1, 0.5 * (height - tall), 0.5 * (height + tall)),
+                "top": Rectangle(x0, x1, height - tall, height)}
 
 
 SCENES = {cls.kind: cls for cls in (PeriodicChannel, Tank, Flume)}

@@ -162,26 +162,27 @@ class DepthProbe:
     """Water depth at x: the top of the fluid column and the integrated fluid thickness.
 
     The strip is |x - x_probe| < half_width (one particle spacing by default: a
-    strip two spacings wide). top_m: the highest particle top (z + spacing/2)
-    above the bed z_bed among the strip's particles that have at least
-    `min_neighbours` other strip particles within 2.5 spacings (an isolated
-    droplet or pair of droplets does not count); air below it counts as water. thickness_m: the
-    fluid volume per unit length of bed, sum_j V_j w(x_j) with tent weights of
-    half-width half_width (the wetted length a wire probe measures: air
-    cavities do not count). count: particles in the strip. Quantities: top_m,
-    thickness_m, count.
+    strip two spacings wide). top_m: the top (z + spacing/2, above the bed z_bed)
+    of the column standing on the bed: the strip's particles taken upwards from
+    the lowest (which must lie within max_gap of the bed), as long as each is
+    within max_gap (2 spacings by default) above the previous one; water above a
+    larger air gap (an overturning jet, spray) is not part of the column.
+    thickness_m: all the fluid in the strip, as volume per unit length of bed,
+    sum_j V_j w(x_j) with tent weights of half-width half_width (the wetted
+    length a wire probe measures: air cavities do not count, a jet above one
+    does). count: particles in the strip. Quantities: top_m, thickness_m, count.
     """
 
     quantities = {"top_m": "m", "thickness_m": "m", "count": "1"}
 
     def __init__(self, name, x, interval_s, particle_spacing, half_width=None, z_bed=0.0,
-                 min_neighbours=2, start_s=0.0):
+                 max_gap=None, start_s=0.0):
         self.name = name
         self.x = float(x)
         self.particle_spacing = float(particle_spacing)
         self.half_width = float(half_width if half_width is not None else particle_spacing)
         self.z_bed = float(z_bed)
-        self.min_neighbours = int(min_neighbours)
+        self.max_gap = float(max_gap if max_gap is not None else 2.0 * particle_spacing)
         self.schedule = Schedule(interval_s, start_s)
 
     def due(self, time_s):
@@ -194,13 +195,12 @@ class DepthProbe:
             return {"top_m": 0.0, "thickness_m": 0.0, "count": 0}
         weights = _hat_weights(view.x[inside], self.x, self.half_width)
         thickness = float(np.sum(view.volume[inside] * weights))
-        xs, zs = view.x[inside], view.z[inside]
-        reach = (2.5 * self.particle_spacing) ** 2
-        close = ((xs[:, None] - xs[None, :]) ** 2 + (zs[:, None] - zs[None, :]) ** 2) <= reach
-        connected = close.sum(axis=1) - 1 >= self.min_neighbours
+        zs = np.sort(view.z[inside])
         top = 0.0
-        if connected.any():
-            top = float(zs[connected].max() + 0.5 * self.particle_spacing - self.z_bed)
+        if zs[0] - self.z_bed <= self.max_gap:
+            gaps = np.flatnonzero(np.diff(zs) > self.max_gap)
+            last = zs[gaps[0]] if gaps.size else zs[-1]
+            top = float(last + 0.5 * self.particle_spacing - self.z_bed)
         return {"top_m": max(top, 0.0), "thickness_m": thickness, "count": count}
 
 
@@ -357,3 +357,26 @@ class PenetrationSensor:
         deep = depth > self.margin
         return {"count": int(deep.sum()),
                 "depth_max_m": float(depth.max()) if depth.size else 0.0}
+
+
+class FreeSurfaceSensor:
+    """Fluid thickness along the bed on a grid x_k = x_start + k step (tent-weighted as
+    DepthProbe: volume per unit bed length [m]). Quantities: thickness_k_m, with the
+    grid in `grid_x` [m]."""
+
+    def __init__(self, name, x_start, x_end, step, particle_spacing, interval_s, start_s=0.0):
+        self.name = name
+        self.count = int(math.floor((x_end - x_start) / step)) + 1
+        self.x_start, self.step = float(x_start), float(step)
+        self.grid_x = self.x_start + self.step * np.arange(self.count)
+        self.half_width = float(particle_spacing)
+        self.schedule = Schedule(interval_s, start_s)
+        self.quantities = {f"thickness_{k}_m": "m" for k in range(self.count)}
+
+    def due(self, time_s):
+        return self.schedule.due(time_s)
+
+    def sample(self, view, time_s):
+        _, thickness = fluid_thickness_profile(view, self.x_start, self.step, self.count,
+                                               self.half_width)
+        return {f"thickness_{k}_m": float(v) for k, v in enumerate(thickness)}

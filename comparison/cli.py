@@ -51,8 +51,10 @@ def cmd_validate_dambreak(args):
                           stop_at_penetration=not args.count_penetrations)
     print(f"results folder: {out}")
     if result.summary.get("failure"):
+        hint = ("; --count-penetrations lets the run go on and counts them"
+                if "through a wall" in result.summary["failure"] else "")
         print(f"flume: run failed: {result.summary['failure']} (figures from the samples "
-              f"before it)", file=sys.stderr)
+              f"before it{hint})", file=sys.stderr)
     _emit(result.summary, args.json, SUMMARY_KEYS)
     return 0 if result.summary["status"] != "failed" else 1
 
@@ -69,8 +71,10 @@ def cmd_validate_collapse(args):
                           stop_at_penetration=not args.count_penetrations)
     print(f"results folder: {out}")
     if result.summary.get("failure"):
+        hint = ("; --count-penetrations lets the run go on and counts them"
+                if "through a wall" in result.summary["failure"] else "")
         print(f"flume: run failed: {result.summary['failure']} (figures from the samples "
-              f"before it)", file=sys.stderr)
+              f"before it{hint})", file=sys.stderr)
     _emit(result.summary, args.json, SUMMARY_KEYS)
     return 0 if result.summary["status"] != "failed" else 1
 
@@ -96,6 +100,39 @@ def cmd_show(args):
     out = Path(args.out or f"results/{case.name}_scene.png")
     draw_scene(case, out)
     print(f"scene drawn: {out}")
+    return 0
+
+
+def cmd_run(args):
+    from cases import load_case
+    from comparison.pair import run_pair
+
+    case = load_case(args.case)
+    if args.slope is not None:
+        case = case.with_scene(slope_deg=args.slope)
+    if args.end_time:
+        case = case.with_run(end_time=args.end_time)
+    if case.solver == "sph":
+        from sph.flume_run import run_flume
+
+        if args.spacing:
+            case = case.with_sph(particle_spacing=args.spacing)
+        from sph.model import check_resolution
+        check_resolution(case, args.allow_coarse)
+
+        def run_solver(c, out_dir):
+            return run_flume(c, out_dir, allow_coarse=args.allow_coarse,
+                             progress=not args.quiet, threads=args.threads)
+    else:
+        raise CaseError(f"{args.case}: material.kind = 'grain': the grain pair runs through "
+                        "the LIGGGHTS bridge, which `flume run` does not drive yet")
+    out = Path(args.out or f"results/{case.name}_{case.scene.slope_deg:g}deg")
+    summary = run_pair(case, out, run_solver, obstacle_height=args.obstacle_height)
+    print(f"results folder: {out}")
+    _emit(summary, args.json, ["flow_thickness_m", "depth_averaged_velocity_m_s",
+                               "front_velocity_m_s", "froude_front", "obstacle_height_m",
+                               "p_peak_pa", "p_plateau_pa", "impact_time_s", "regime",
+                               "dead_zone_length_m", "wall_time_s"])
     return 0
 
 
@@ -157,6 +194,20 @@ def build_parser():
     collapse.add_argument("--threads", type=int, help="numba threads")
     collapse.add_argument("--quiet", action="store_true", help="no progress bar")
     collapse.set_defaults(func=cmd_validate_collapse)
+
+    run = sub.add_parser("run", help="the pair: undisturbed run, H = h/0.86, obstacle run")
+    run.add_argument("case", help="case file or shipped case name")
+    run.add_argument("--slope", type=float, help="slope [deg]")
+    run.add_argument("--spacing", type=float, help="particle spacing [m]")
+    run.add_argument("--obstacle-height", type=float, help="obstacle height [m]: skips the "
+                     "undisturbed run")
+    run.add_argument("--end-time", type=float, help="simulated time of each run [s]")
+    run.add_argument("--out", help="results folder")
+    run.add_argument("--allow-coarse", action="store_true")
+    run.add_argument("--threads", type=int, help="numba threads")
+    run.add_argument("--quiet", action="store_true", help="no progress bar")
+    run.add_argument("--json", action="store_true", help="last stdout line: one JSON object")
+    run.set_defaults(func=cmd_run)
 
     show = sub.add_parser("show", help="draw a case's scene (PNG) from the case alone")
     show.add_argument("case", help="case file or shipped case name")

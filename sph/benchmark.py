@@ -106,7 +106,8 @@ def time_phases(model, repeats=20):
                                 nbr, pa.fluid_idx, prm.h, prm.period, prm.rho0, prm.c, prm.gx,
                                 prm.gz, prm.density_diffusion, prm.artificial_viscosity, pair,
                                 pa.tau_xx, pa.tau_zz, pa.tau_xz, pa.viscosity,
-                                prm.viscous_laplacian, pa.ax, pa.az, pa.drho)
+                                prm.viscous_laplacian, prm.repulsion_radius,
+                                prm.repulsion_strength, pa.ax, pa.az, pa.drho)
 
     counters = model.counters.copy()
 

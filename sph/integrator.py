@@ -32,7 +32,7 @@ Parameters = collections.namedtuple("Parameters", [
     "rho0", "c", "h", "gx", "gz", "period", "yield_stress", "consistency", "flow_index",
     "viscosity_max", "density_diffusion", "artificial_viscosity", "time_step_factor",
     "filter_period", "filter_kind", "list_radius", "box_x_min", "box_z_min", "box_x_max",
-    "box_z_max", "dt_min", "viscous_laplacian"])
+    "box_z_max", "dt_min", "viscous_laplacian", "repulsion_radius", "repulsion_strength"])
 
 FILTER_NONE, FILTER_SHEPARD, FILTER_MEAN = 0, 1, 2
 
@@ -62,7 +62,8 @@ def evaluate_rates(pa, prm, nbr_start, nbr, pair_factor):
                             nbr, pa.fluid_idx, prm.h, prm.period, prm.rho0, prm.c, prm.gx,
                             prm.gz, prm.density_diffusion, prm.artificial_viscosity,
                             pair_factor, pa.tau_xx, pa.tau_zz, pa.tau_xz, pa.viscosity,
-                            prm.viscous_laplacian, pa.ax, pa.az, pa.drho)
+                            prm.viscous_laplacian, prm.repulsion_radius, prm.repulsion_strength,
+                            pa.ax, pa.az, pa.drho)
 
 
 @numba.njit(cache=True)

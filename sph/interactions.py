@@ -49,7 +49,8 @@ def extrapolate_boundary_flow(x, z, u, w, rho, p, kind, normal_x, normal_z, slip
     (free-slip: tangential kept), u~ the Shepard average of the fluid velocity;
     P_k = (sum P_j W + g . sum rho_j (x_k - x_j) W) / sum W (continuous hydrostatic
     gradient, the corrected form of physics.md; the full g: the neighbours sit at
-    other heights along a side wall too), rho_k = rho0 + P_k / c^2.
+    other heights along a side wall too), clamped at 0 (a wall does not pull),
+    rho_k = rho0 + P_k / c^2.
     The walls are at rest. shepard_sum[k] keeps sum W for the stress pass.
     """
     support = KERNEL_SUPPORT * h
@@ -88,7 +89,9 @@ def extrapolate_boundary_flow(x, z, u, w, rho, p, kind, normal_x, normal_z, slip
                 un = ut * normal_x[k] + wt * normal_z[k]
                 u[k] = ut - 2.0 * un * normal_x[k]
                 w[k] = wt - 2.0 * un * normal_z[k]
-            p[k] = (sp + gx * srx + gz * srz) / sw
+            # a wall never pulls: a negative (tensile) wall pressure draws particles into
+            # the wall where the flow separates at a lip or corner
+            p[k] = max((sp + gx * srx + gz * srz) / sw, 0.0)
             rho[k] = rho0 + p[k] / (c * c)
         else:
             u[k] = 0.0
@@ -198,7 +201,7 @@ def extrapolate_boundary_stress(x, z, kind, nbr_start, nbr, boundary_idx, h, per
 def momentum_and_continuity(x, z, u, w, rho, p, mass, kind, nbr_start, nbr, fluid_idx, h,
                             period, rho0, c, gx, gz, density_diffusion, artificial_viscosity,
                             pair_factor, tau_xx, tau_zz, tau_xz, viscosity, viscous_laplacian,
-                            ax, az, drho):
+                            repulsion_radius, repulsion_strength, ax, az, drho):
     """Accelerations [m/s^2] and density rates [kg/m3/s] of the fluid particles.
 
     du_i/dt = sum_j m_j [-(P_i/rho_i^2 + P_j/rho_j^2) grad_i W + (tau_i/rho_i^2 +
@@ -217,6 +220,13 @@ def momentum_and_continuity(x, z, u, w, rho, p, mass, kind, nbr_start, nbr, flui
     viscosity eta_i + eta_j of the Herschel-Bulkley law,
     sum_j m_j (eta_i + eta_j) / (rho_i rho_j) F_ij r^2 / (r^2 + 0.01 h^2) (u_i - u_j),
     which equals div(eta grad u) in shear flows and damps that mode.
+
+    Last-resort wall repulsion (Monaghan 1994's form), acting only on a fluid particle
+    closer than repulsion_radius r0 to a wall particle, i.e. one that has already
+    crossed the wall surface (normal flow keeps a spacing): a = D [(r0/r)^12 -
+    (r0/r)^4] (x_i - x_j) / r^2 with D = repulsion_strength [m^2/s^2]. Thin fast
+    flows at a few particles per depth otherwise sink through the bed (pressures
+    there are too small to hold a particle that noise drives towards the wall).
     """
     diffusion = 2.0 * density_diffusion * h * c
     c2 = c * c
@@ -271,6 +281,14 @@ def momentum_and_continuity(x, z, u, w, rho, p, mass, kind, nbr_start, nbr, flui
             acc_x += mj * fx
             acc_z += mj * fz
             rate += mj * (du * gradx + dw * gradz)
+            if repulsion_radius > 0.0 and kind[j] != FLUID:
+                r2 = dx * dx + dz * dz
+                if r2 < repulsion_radius * repulsion_radius:
+                    q2 = repulsion_radius * repulsion_radius / r2
+                    q4 = q2 * q2
+                    push = repulsion_strength * (q4 * q4 * q4 - q4) / r2
+                    acc_x += push * dx
+                    acc_z += push * dz
             if diffusion > 0.0 and kind[j] == FLUID:
                 hydro = rho0 * (gx * dx + gz * dz) / c2
                 rate += diffusion * (mj / rhoj) * (rhoi - rhoj - hydro) * f

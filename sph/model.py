@@ -146,7 +146,9 @@ class Model:
             list_radius=KERNEL_SUPPORT * h * (1.0 + num.neighbour_skin),
             box_x_min=box.x_min, box_z_min=box.z_min, box_x_max=box.x_max, box_z_max=box.z_max,
             dt_min=1e-4 * num.time_step_factor * acoustic,
-            viscous_laplacian=num.viscous_operator == "laplacian")
+            viscous_laplacian=num.viscous_operator == "laplacian",
+            repulsion_radius=num.wall_repulsion_radius * spacing,
+            repulsion_strength=num.wall_repulsion_strength * c.value**2)
         report = NumericsReport(c, eta_max, h, spacing, int(pa.fluid_idx.size),
                                 int(pa.boundary_idx.size))
         model = cls(pa, params, report, ids=np.arange(n))
@@ -202,6 +204,59 @@ class Model:
         self._rebuild()
         evaluate_rates(self.pa, self.prm, self.nbr_start, self.nbr, self.pair_factor)
 
+    # particles entering and leaving -------------------------------------------------------
+    def _rebuild_arrays(self, keep, new_x=None, new_z=None, new_rho=None):
+        """Keep the particles where `keep` is True and append fluid particles at rest."""
+        add = 0 if new_x is None else int(new_x.size)
+        fields = {}
+        for name in PER_PARTICLE_FIELDS:
+            array = getattr(self.pa, name)[keep]
+            if add:
+                extra = np.zeros(add, dtype=array.dtype)
+                array = np.concatenate([array, extra])
+            fields[name] = array
+        ids = self.ids[keep]
+        if add:
+            n_old = fields["x"].size - add
+            fields["x"][n_old:] = new_x
+            fields["z"][n_old:] = new_z
+            fields["x_ref"][n_old:] = new_x
+            fields["z_ref"][n_old:] = new_z
+            fields["rho"][n_old:] = new_rho
+            fields["mass"][n_old:] = self.prm.rho0 * self.report.particle_spacing ** 2
+            fields["kind"][n_old:] = FLUID
+            fields["viscosity"][n_old:] = self.prm.viscosity_max if math.isfinite(
+                self.prm.viscosity_max) else self.prm.consistency
+            start = int(self.ids.max()) + 1 if self.ids.size else 0
+            ids = np.concatenate([ids, np.arange(start, start + add)])
+        kind = fields["kind"]
+        self.pa = Particles(**fields, fluid_idx=np.flatnonzero(kind == FLUID),
+                            boundary_idx=np.flatnonzero(kind == BOUNDARY))
+        self.ids = ids
+        self._rebuild()
+        # rates of the new particle set, so the next predictor starts from consistent a, D
+        evaluate_rates(self.pa, self.prm, self.nbr_start, self.nbr, self.pair_factor)
+
+    def remove_fluid(self, indices):
+        """Remove fluid particles (array indices); their mass is booked as removed."""
+        if len(indices) == 0:
+            return 0
+        keep = np.ones(self.pa.x.size, dtype=bool)
+        keep[indices] = False
+        self.removed_mass += float(self.pa.mass[indices].sum())
+        self._rebuild_arrays(keep)
+        return len(indices)
+
+    def insert_fluid(self, x, z, density):
+        """Insert fluid particles at rest at x, z [m] with density [kg/m3]."""
+        if len(x) == 0:
+            return 0
+        keep = np.ones(self.pa.x.size, dtype=bool)
+        self._rebuild_arrays(keep, np.asarray(x, float), np.asarray(z, float),
+                             np.asarray(density, float))
+        self.inserted_mass += len(x) * self.prm.rho0 * self.report.particle_spacing ** 2
+        return len(x)
+
     # views --------------------------------------------------------------------------------
     def view(self):
         """ParticleView of the fluid particles (copies)."""
@@ -243,10 +298,11 @@ class Model:
         }
 
     def wall_penetrations(self, solids):
-        """Indices of fluid particles more than half a spacing inside a solid."""
+        """Indices of fluid particles more than one spacing inside a solid (past its
+        first row of wall particles, which sits half a spacing inside the surface)."""
         f = self.pa.fluid_idx
         x, z = self.pa.x[f], self.pa.z[f]
-        margin = 0.5 * self.report.particle_spacing
+        margin = self.report.particle_spacing
         bad = np.zeros(f.size, dtype=bool)
         for solid in solids:
             bad |= solid.shape.contains(x, z, margin=margin)

@@ -90,6 +90,13 @@ def build_particles(scene, particle_spacing, smoothing_ratio):
     periodic_span = (box.x_min, box.x_max) if scene.periodic_x else None
     bx, bz, bnx, bnz, bslip = [], [], [], [], []
     for solid in solids:
+        thinnest = min(solid.shape.width, solid.shape.height)
+        if thinnest < wall_thickness - 1e-9:
+            raise CaseError(
+                f"solid '{solid.name}' is {thinnest:g} m thick: fewer than {rows} wall particle "
+                f"rows at sph.particle_spacing_m = {particle_spacing:g}; allowed: at least "
+                f"{wall_thickness:g} m (set the scene's thickness of that piece, or a finer "
+                f"spacing)")
         x, z = _fill(solid.shape, particle_spacing, f"solid '{solid.name}'")
         rect = solid.shape
         depth = np.minimum.reduce([x - rect.x_min, rect.x_max - x, z - rect.z_min, rect.z_max - z])

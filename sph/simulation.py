@@ -71,11 +71,13 @@ class Simulation:
     sensors: objects with name, quantities, due(t), sample(view, t);
     solids: the scene's solids (for the wall-penetration check);
     snapshot_interval_s: 0 for none; steady: an optional SteadyCriterion;
-    checkpoint_path: where to checkpoint every checkpoint_interval_s of wall time.
+    checkpoint_path: where to checkpoint every checkpoint_interval_s of wall time;
+    operations: objects with a schedule and apply(model) (reservoir, outflow).
     """
 
     def __init__(self, model, results, sensors, end_time_s, solids=(), snapshot_interval_s=0.0,
-                 steady=None, checkpoint_path=None, checkpoint_interval_s=300.0, progress=True):
+                 steady=None, checkpoint_path=None, checkpoint_interval_s=300.0, progress=True,
+                 operations=()):
         self.model = model
         self.results = results
         self.sensors = list(sensors)
@@ -87,6 +89,7 @@ class Simulation:
         self.checkpoint_path = checkpoint_path
         self.checkpoint_interval_s = checkpoint_interval_s
         self.progress = progress
+        self.operations = list(operations)
         for sensor in self.sensors:
             results.add_series(sensor.name, sensor.quantities)
 
@@ -94,6 +97,8 @@ class Simulation:
         times = [self.end_time_s]
         for sensor in self.sensors:
             times.append(sensor.schedule.next_time())
+        for operation in self.operations:
+            times.append(operation.schedule.next_time())
         if self.snapshots is not None:
             times.append(self.snapshots.next_time())
         return min(t for t in times if t > self.model.time_s - 1e-12) if times else self.end_time_s
@@ -120,7 +125,7 @@ class Simulation:
         started = time.time()
         last_checkpoint = started
         start_steps = model.step_count
-        fluid = int(model.pa.fluid_idx.size)
+        start_particle_steps = int(model.counters[7])
         builds_at_reorder = model.counters[5]
         bar = tqdm(total=self.end_time_s, initial=model.time_s, unit="s", disable=not self.progress,
                    file=sys.stderr, bar_format="{l_bar}{bar}| {n:.3f}/{total:.3f} s sim "
@@ -131,6 +136,9 @@ class Simulation:
             while model.time_s < self.end_time_s - 1e-12:
                 target = self._next_stop()
                 model.advance_to(target)
+                for operation in self.operations:
+                    if operation.schedule.due(model.time_s):
+                        operation.apply(model)
                 view = self._record()
                 penetrating = model.wall_penetrations(self.solids)
                 if penetrating.size:
@@ -162,9 +170,9 @@ class Simulation:
         finally:
             bar.close()
             self.results.flush_series()
-            steps = model.step_count - start_steps
             self.outcome = RunOutcome(status, reason, model.time_s, model.step_count,
-                                      time.time() - started, steps * fluid)
+                                      time.time() - started,
+                                      int(model.counters[7]) - start_particle_steps)
             if status == "failed":
                 self.results.write_summary({"status": "failed", "reason": reason,
                                             "simulated_time_s": model.time_s,

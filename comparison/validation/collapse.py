@@ -1,21 +1,25 @@
 """Collapse of a water column of height/width 2: the surge front (physics.md section 5).
 
 A column L = 0.146 m wide and 2 L high (Koshizuka & Oka's) stands at the left
-wall of a dry tank 6 L long and is released at t = 0. The surge front z (the
-most downstream point where the flow is at least one particle thick, measured
-from the left wall: cases.sensors.SurgeFront) is compared in Martin & Moyce's
-units, T = t sqrt(2 g / L) and Z = z / L, with
+wall of a dry tank 6 L long and 4 L high and is released at t = 0. The surge
+front z (the most downstream point where the flow is at least one particle
+thick, measured from the left wall: cases.sensors.SurgeFront) is compared in
+Martin & Moyce's units, T = t sqrt(2 g / L) and Z = z / L, with
 - Martin & Moyce 1952, n^2 = 2, columns a = 2.25 in and 1.125 in
   (shared data surge_front_openmps/martin_moyce_1952_225.csv and _1125.csv,
   the same as pysph_db_exp_data/mm_data_2.txt and mm_data_1.txt within this
-  range), pooled: `front_rel_rms_error_martin_moyce`;
+  range), pooled: `front_rel_rms_error_martin_moyce` (each size apart too);
 - Koshizuka & Oka's experiment (surge_front_openmps/koshizuka_etal_1995.csv,
-  = pysph_db_exp_data/ko_data.txt): `front_rel_rms_error_koshizuka_oka`.
-(koshizuka_oka_1996.csv is their MPS simulation, not the experiment: plotted
-only.) Each error is the rms of (Z_sim - Z_exp) / Z_exp over the data points
-with T > 0 that the run covers (the data's range: Z <= 3.9, T <= 3.1, before
-the front reaches the right wall at Z = 6). The pysph tables' later Martin &
-Moyce points (Z up to 14) lie beyond this tank.
+  = pysph_db_exp_data/ko_data.txt): `front_rel_rms_error_koshizuka_oka`;
+- as numerical references of the same idealised release (no gate, no surface
+  tension): Koshizuka & Oka's MPS result (koshizuka_oka_1996.csv) and Hirt &
+  Nichols's VOF result (hirt_nichols_1981.csv), up to T = 3.2:
+  `front_rel_rms_error_koshizuka_oka_mps`, `front_rel_rms_error_hirt_nichols_vof`.
+Each error is the rms of (Z_sim - Z_ref) / Z_ref over the reference points with
+T > 0 that the run covers (the experiments' range: Z <= 3.9, T <= 3.1; the tank
+ends at Z = 6). The pysph tables' later Martin & Moyce points (Z up to 14) lie
+beyond this tank. Both numerical references run 10-20 % ahead of both
+experiments; so does this solver (see tests/validation/test_collapse.py).
 """
 import math
 import time

@@ -8,10 +8,12 @@ SOURCE.md), and t* = t sqrt(g / H).
 
 Sensors (cases.sensors, sampled every run.sample_interval_s):
 - depth probes H1 (0.495 m before the plate, x = 2.725 m) and H2 (0.992 m
-  before it, x = 2.228 m): the top of the fluid column and the integrated fluid
-  thickness in a strip two spacings wide (DepthProbe). The wires measure the
-  wetted length, so the thickness is the compared depth (h1/h2_rms_error_m);
-  the top's errors are reported beside it;
+  before it, x = 2.228 m), in a strip two spacings wide (DepthProbe): the top
+  of the column standing on the bed (water above an air gap, such as the
+  overturning jet, left out) and the integrated fluid thickness (all the water
+  in the strip, cavities left out). The wires measure the wetted length, so the
+  thickness is the compared depth (h1/h2_rms_error_m); the top's errors are
+  reported beside it (h1/h2_top_rms_error_m);
 - the wall transducer P2: a BoxSensor against the plate, one spacing thick,
   90 mm tall, centred 0.16 m above the bed (mean pressure of the fluid
   particles whose centres lie in it), and, as a second estimate, the mean
@@ -32,6 +34,14 @@ p_rms_error_pa: filtered simulation against the experiment's samples over
 2.5 <= t* <= 6; depth errors over the experiment's samples with 0 <= t* <= 6.
 Noise: peak-to-peak of the raw and of the filtered box pressure over the
 quasi-steady part 3.5 <= t* <= 5 (the experiment's plateau, about 3.1 kPa).
+`filter_sensitivity` repeats the pressure error, noise and first peak with
+moving averages of 1 (none), 5, 10 and 20 ms, so the choice of filter is visible.
+
+A fluid particle pushed more than half a spacing into a wall stops the run
+(the run loop's check) unless stop_at_penetration is False (CLI
+--count-penetrations): the run then goes on and the summary counts such
+particles (wall_penetrations_max, ..._depth_max_m). A run that stops still
+writes its figures, from the samples before the failure (status "failed").
 
 When the spacing does not divide the tank's 3.22 m (30 mm does not), the tank
 width and height are rounded to the nearest multiple; the probes and the
@@ -70,9 +80,10 @@ PEAK_WINDOW_STAR = 0.5
 DEPTH_END_STAR = 6.0
 PRESSURE_WINDOW_STAR = (2.5, 6.0)
 NOISE_WINDOW_STAR = (3.5, 5.0)
+FILTER_SENSITIVITY_S = (0.001, 0.005, 0.01, 0.02)  # reported beside the stated filter
 
-SUMMARY_KEYS = ["status", "particle_spacing_m", "sound_speed_m_s", "h1_rms_error_m",
-                "h2_rms_error_m", "h1_top_rms_error_m", "h2_top_rms_error_m",
+SUMMARY_KEYS = ["status", "particle_spacing_m", "sound_speed_m_s", "covered_time_star",
+                "h1_rms_error_m", "h2_rms_error_m", "h1_top_rms_error_m", "h2_top_rms_error_m",
                 "p_rms_error_pa", "p_wall_rms_error_pa", "first_impact_time_star_sim",
                 "first_impact_time_star_exp", "p_first_peak_pa", "p_first_peak_exp_pa",
                 "p_noise_peak_to_peak_pa", "particles", "steps", "wall_time_s",
@@ -261,11 +272,26 @@ def analyse(case, t, columns):
         "p_plateau_pa": float(np.mean(p_box[quiet])) if quiet.any() else float("nan"),
         "p_plateau_exp_pa": (float(np.mean(exp["p2"][2][exp_quiet]))
                              if exp_quiet.any() else float("nan")),
+        # the windows actually covered (a run that failed early covers less)
+        "covered_time_star": float(t_star[-1]) if t_star.size else float("nan"),
+        "depth_window_star": [0.0, min(DEPTH_END_STAR, float(t_star[-1]))],
+        "pressure_window_star": [lo, min(hi, float(t_star[-1]))],
+        "noise_window_star": [NOISE_WINDOW_STAR[0], min(NOISE_WINDOW_STAR[1], float(t_star[-1]))],
         "rho_g_h_pa": rho * GRAVITY * height,
         "pressure_rise_threshold_pa": threshold,
         "filter_window_s": FILTER_WINDOW_S,
         "filter_window_samples": window,
     }
+    sensitivity = {}
+    for seconds in FILTER_SENSITIVITY_S:
+        n = max(1, int(round(seconds / dt_sample)))
+        n += 1 - n % 2
+        smooth = moving_average(columns["p2_box"], n)
+        sensitivity[f"{1e3 * seconds:g}ms"] = {
+            "p_rms_error_pa": rms_error(t_star, smooth, exp["p2"][1], exp["p2"][2], lo, hi),
+            "p_noise_peak_to_peak_pa": p2p(smooth),
+            "p_first_peak_pa": first_peak(t_star, smooth, rise_sim)[1]}
+    out["filter_sensitivity"] = sensitivity
     filtered = {"p2_box_filtered": p_box, "p2_wall_filtered": p_wall}
     return out, t_star, filtered
 
@@ -355,9 +381,9 @@ def _write_series(out_dir, t, t_star, columns):
 
 
 def _series_label(name):
-    units = {"p2_box": "p2_box_pa", "p2_wall": "p2_wall_pa", "p2_box_filtered": "p2_box_filtered_pa",
-             "p2_wall_filtered": "p2_wall_filtered_pa", "p2_box_count": "p2_box_count",
-             "front": "front_m"}
+    units = {"p2_box": "p2_box_pa", "p2_wall": "p2_wall_pa",
+             "p2_box_filtered": "p2_box_filtered_pa", "p2_wall_filtered": "p2_wall_filtered_pa",
+             "p2_box_count": "p2_box_count", "front": "front_m"}
     return units.get(name, name + "_m")
 
 
@@ -402,7 +428,8 @@ def _plot_all(out_dir, case, t_star, columns, summary):
         ax.set_xlim(0.0, max(t_end, 1.0))
         ax.set_xlabel("t* = t sqrt(g/H)")
         ax.set_ylabel(f"{probe.upper()} depth [m]")
-        ax.set_title(f"{probe.upper()}: rms error (thickness, t* <= 6) "
+        ax.set_title(f"{probe.upper()}: rms error (thickness, t* <= "
+                     f"{summary['depth_window_star'][1]:.2f}) "
                      f"{1e3 * summary[f'{probe}_rms_error_m']:.1f} mm", fontsize=9)
         ax.legend(fontsize=7)
         save(fig, f"{probe}.png")
@@ -421,7 +448,8 @@ def _plot_all(out_dir, case, t_star, columns, summary):
     ax.set_ylabel("P2 pressure [Pa]")
     ax.set_title(f"P2: impact t* {summary['first_impact_time_star_sim']:.3f} (exp "
                  f"{summary['first_impact_time_star_exp']:.3f}), rms "
-                 f"{summary['p_rms_error_pa']:.0f} Pa (2.5-6)", fontsize=9)
+                 f"{summary['p_rms_error_pa']:.0f} Pa over t* {summary['pressure_window_star'][0]:g}"
+                 f"-{summary['pressure_window_star'][1]:.2f}", fontsize=9)
     ax.legend(fontsize=7)
     save(fig, "p2.png")
 

@@ -79,8 +79,8 @@ def call_continuity(model, gx=0.0, gz=0.0, density_diffusion=None):
     momentum_and_continuity(pa.x, pa.z, pa.u, pa.w, pa.rho, pa.p, pa.mass, pa.kind,
                             model.nbr_start, model.nbr, pa.fluid_idx, prm.h, prm.period,
                             prm.rho0, prm.c, gx, gz, dd, 0.0, model.pair_factor, pa.tau_xx,
-                            pa.tau_zz, pa.tau_xz, pa.viscosity, prm.viscous_laplacian, pa.ax,
-                            pa.az, pa.drho)
+                            pa.tau_zz, pa.tau_xz, pa.viscosity, prm.viscous_laplacian,
+                            prm.repulsion_radius, prm.repulsion_strength, pa.ax, pa.az, pa.drho)
     return pa.drho[pa.fluid_idx].copy()
 
 
@@ -364,7 +364,9 @@ def test_filter_reduces_random_noise(shepard, bound):
 def hydrostatic_wall_check(model, which):
     """|P_k - rho0 g d_k| of the wall particles `which` sees fluid, and the bound on it."""
     pa, prm = model.pa, model.prm
-    expected = prm.rho0 * 9.81 * (DEPTH - pa.z[which])  # rho0 |g| depth at its own depth
+    # rho0 |g| depth at its own depth; wall particles above the free surface are clamped at
+    # 0 (a wall does not pull)
+    expected = np.maximum(prm.rho0 * 9.81 * (DEPTH - pa.z[which]), 0.0)
     # P_k = <P_j + rho_j g . (x_k - x_j)>_W (physics.md, corrected form; Adami et al. 2012);
     # with P_j = rho0 g d_j the error is <(rho_j - rho0) g (z_j - z_k)>_W
     # <= (rho0 g H / c^2) g (2 h) = 0.29 Pa here (0.06 % of rho0 g H)

@@ -40,20 +40,34 @@ def test_depth_probe_on_a_lattice_anywhere_between_columns(x_probe):
     assert out["count"] in (12, 24)
 
 
-def test_depth_probe_air_cavity_counts_in_the_top_not_in_the_thickness():
-    # 5 rows of water on the bed, 10 rows of air, 3 rows of water above (an overturned wave)
+def test_depth_probe_jet_over_an_air_cavity_counts_in_the_thickness_not_in_the_top():
+    # 5 rows of water on the bed, 10 rows of air, 3 rows of water above (an overturning jet)
     x, z = joined(lattice(30, 5), lattice(30, 3, z0=0.15))
     out = DepthProbe("h", 0.15, 0.1, D).sample(view_of(x, z), 0.0)
     assert out["thickness_m"] == pytest.approx(0.08, rel=1e-9)
-    assert out["top_m"] == pytest.approx(0.18, rel=1e-9)
+    assert out["top_m"] == pytest.approx(0.05, rel=1e-9)
 
 
-def test_depth_probe_ignores_an_isolated_droplet_for_the_top():
+def test_depth_probe_small_gaps_do_not_break_the_column():
+    x, z = lattice(30, 10)
+    keep = ~np.isclose(z, 0.045)  # one empty row: a gap of two spacings between centres
+    out = DepthProbe("h", 0.15, 0.1, D).sample(view_of(x[keep], z[keep]), 0.0)
+    assert out["top_m"] == pytest.approx(0.10, rel=1e-9)
+    assert out["thickness_m"] == pytest.approx(0.09, rel=1e-9)
+
+
+def test_depth_probe_ignores_a_droplet_for_the_top():
     x, z = lattice(30, 5)
     x, z = np.append(x, 0.155), np.append(z, 0.40)
     out = DepthProbe("h", 0.155, 0.1, D).sample(view_of(x, z), 0.0)
     assert out["top_m"] == pytest.approx(0.05, rel=1e-9)
     assert out["thickness_m"] == pytest.approx(0.05 + D, rel=1e-9)  # its volume is water
+
+
+def test_depth_probe_water_only_above_the_bed_has_no_column():
+    x, z = lattice(30, 3, z0=0.2)
+    out = DepthProbe("h", 0.15, 0.1, D).sample(view_of(x, z), 0.0)
+    assert out["top_m"] == 0.0 and out["thickness_m"] == pytest.approx(0.03, rel=1e-9)
 
 
 def test_depth_probe_dry():
@@ -114,3 +128,19 @@ def test_sensor_on_view_samples_the_other_view_on_the_wrapped_schedule():
     fluid = view_of([3.215], [0.16], [-1.0])
     assert wrapped.sample(fluid, 0.0)["pressure_pa"] == 1234.0
     assert wrapped.due(0.0) and not wrapped.due(0.005) and wrapped.due(0.01)
+
+
+def test_penetration_sensor_counts_particles_beyond_half_a_spacing():
+    from cases import Solid
+    from cases.sensors import PenetrationSensor
+
+    t = 3 * D
+    solids = (Solid("bed", "bed", Rectangle(-t, 1.0 + t, -t, 0.0)),
+              Solid("left-wall", "wall", Rectangle(-t, 0.0, 0.0, 0.5)))
+    sensor = PenetrationSensor("pen", solids, 0.01, D)
+    x = np.array([0.5, 0.5, -0.004, -0.007, 0.3])
+    z = np.array([0.005, -0.004, 0.2, 0.2, -0.012])
+    out = sensor.sample(view_of(x, z), 0.0)
+    assert out["count"] == 2
+    assert out["depth_max_m"] == pytest.approx(0.012)
+    assert sensor.sample(view_of([0.5], [0.1]), 0.0) == {"count": 0, "depth_max_m": 0.0}

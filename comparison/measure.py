@@ -1,0 +1,279 @@
+"""Measurements from raw records, the same code for every solver (physics.md section 4).
+
+Pure functions over time series (numpy arrays, SI units), and `summarize_flume`,
+which reads a results folder's sensor CSVs and derives the summary quantities.
+Conventions, stated once:
+- low-pass filter: centred moving average over LOWPASS_WINDOW_S (5 ms);
+- impact time: first time the filtered global wall pressure exceeds
+  IMPACT_THRESHOLD_PA;
+- P_peak: maximum of the filtered signal within PEAK_WINDOW_S after impact;
+- P_plateau: mean of the filtered signal over the last PLATEAU_FRACTION of the
+  time after impact;
+- P_max: maximum of the filtered signal over the run;
+- undisturbed h and u: means of the probe's thickness and velocity over the
+  quasi-steady body: the samples after the front has passed the probe whose
+  thickness lies within STEADY_TOLERANCE of the final window's mean;
+- front velocity: (obstacle position - gate) / arrival time at the obstacle;
+- dead-zone length: distance upstream of the wall face over which the
+  time-averaged thickness with the obstacle exceeds the undisturbed one by more
+  than one particle spacing (grain diameter);
+- regime: "jet" when P_peak > P_plateau on the global sensor, else "dead-zone".
+"""
+import json
+import math
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+
+from cases import load_case
+
+from .formulas import froude_number, reynolds_mud
+
+LOWPASS_WINDOW_S = 5e-3
+IMPACT_THRESHOLD_PA = 10.0
+PEAK_WINDOW_S = 0.1
+PLATEAU_FRACTION = 0.25
+STEADY_TOLERANCE = 0.05
+GRAVITY = 9.81
+
+
+def lowpass(time_s, values, window_s=LOWPASS_WINDOW_S):
+    """Centred moving average over window_s [s] of a uniformly sampled series."""
+    values = np.asarray(values, dtype=float)
+    if values.size < 2:
+        return values.copy()
+    dt = float(np.median(np.diff(time_s)))
+    n = max(1, int(round(window_s / dt)))
+    if n <= 1:
+        return values.copy()
+    kernel = np.ones(n) / n
+    padded = np.pad(values, (n // 2, n - 1 - n // 2), mode="edge")
+    return np.convolve(padded, kernel, mode="valid")
+
+
+def impact_time(time_s, pressure, threshold_pa=IMPACT_THRESHOLD_PA):
+    """First time [s] the (filtered) pressure exceeds threshold_pa, NaN if never."""
+    above = np.flatnonzero(np.asarray(pressure) > threshold_pa)
+    return float(time_s[above[0]]) if above.size else float("nan")
+
+
+def pressure_signals(time_s, pressure, window_s=LOWPASS_WINDOW_S,
+                     threshold_pa=IMPACT_THRESHOLD_PA, peak_window_s=PEAK_WINDOW_S,
+                     plateau_fraction=PLATEAU_FRACTION):
+    """Impact time, P_peak and its time, P_plateau, P_max [Pa] of a wall pressure series."""
+    time_s = np.asarray(time_s, dtype=float)
+    filtered = lowpass(time_s, pressure, window_s)
+    t_impact = impact_time(time_s, filtered, threshold_pa)
+    out = {"impact_time_s": t_impact, "p_max_pa": float(np.max(filtered)) if filtered.size else 0.0,
+           "p_peak_pa": float("nan"), "p_peak_time_s": float("nan"),
+           "p_plateau_pa": float("nan")}
+    if math.isnan(t_impact):
+        return out, filtered
+    peak = (time_s >= t_impact) & (time_s <= t_impact + peak_window_s)
+    k = np.argmax(np.where(peak, filtered, -np.inf))
+    out["p_peak_pa"], out["p_peak_time_s"] = float(filtered[k]), float(time_s[k])
+    start = time_s[-1] - plateau_fraction * (time_s[-1] - t_impact)
+    out["p_plateau_pa"] = float(filtered[time_s >= start].mean())
+    return out, filtered
+
+
+def arrival_time(time_s, front_m, position_m):
+    """First time [s] the front reaches position_m, NaN if never."""
+    reached = np.flatnonzero(np.asarray(front_m) >= position_m)
+    return float(time_s[reached[0]]) if reached.size else float("nan")
+
+
+def quasi_steady_window(time_s, thickness, start_s, tolerance=STEADY_TOLERANCE,
+                        final_fraction=0.25):
+    """Mask of the samples after start_s whose thickness is within tolerance of the
+    mean over the final `final_fraction` of that span (the quasi-steady body)."""
+    time_s = np.asarray(time_s)
+    thickness = np.asarray(thickness)
+    after = time_s >= start_s
+    if not after.any():
+        return after
+    final = after & (time_s >= time_s[-1] - final_fraction * (time_s[-1] - start_s))
+    reference = thickness[final].mean()
+    return after & (np.abs(thickness - reference) <= tolerance * abs(reference))
+
+
+def dead_zone_length(grid_x, thickness_with, thickness_without, wall_x, threshold_m):
+    """Length [m] upstream of wall_x over which thickness_with exceeds thickness_without
+    by more than threshold_m, walking upstream from the wall to the first point where it
+    does not."""
+    grid_x = np.asarray(grid_x)
+    upstream = np.flatnonzero(grid_x < wall_x)[::-1]
+    length = 0.0
+    for k in upstream:
+        if thickness_with[k] - thickness_without[k] > threshold_m:
+            length = wall_x - grid_x[k]
+        else:
+            break
+    return float(length)
+
+
+def wall_force(time_s, global_pressure, obstacle_height):
+    """Force per unit width [N/m] on the wall: mean face pressure x height."""
+    return np.asarray(global_pressure) * obstacle_height
+
+
+def centre_of_pressure(bin_centres, bin_pressures):
+    """Height [m] of the resultant of a pressure profile (NaN bins ignored), and the force
+    per width [N/m] it integrates to."""
+    z = np.asarray(bin_centres)
+    p = np.nan_to_num(np.asarray(bin_pressures, dtype=float))
+    dz = np.diff(z).mean() if z.size > 1 else 0.0
+    force = float(np.sum(p) * dz)
+    return (float(np.sum(p * z) / np.sum(p)) if np.sum(p) > 0 else float("nan")), force
+
+
+def impulse(time_s, force, start_s, duration_s):
+    """Time integral [N s/m] of force over [start_s, start_s + duration_s]."""
+    time_s = np.asarray(time_s)
+    window = (time_s >= start_s) & (time_s <= start_s + duration_s)
+    if window.sum() < 2:
+        return 0.0
+    return float(np.trapezoid(np.asarray(force)[window], time_s[window]))
+
+
+def _series(folder, name):
+    path = Path(folder) / "sensors" / f"{name}.csv"
+    return pd.read_csv(path) if path.exists() else None
+
+
+def _free_surface_mean(folder, final_fraction=0.25):
+    frame = _series(folder, "free_surface")
+    if frame is None or frame.empty:
+        return None, None
+    t = frame["time_s"].to_numpy()
+    final = t >= t[-1] - final_fraction * (t[-1] - t[0])
+    columns = [c for c in frame.columns if c.startswith("thickness_")]
+    return np.array([int(c.split("_")[1]) for c in columns]), frame.loc[final, columns].mean().to_numpy()
+
+
+def undisturbed_flow(folder, case):
+    """h [m], u [m/s], front velocity [m/s], arrival time [s] at the obstacle position from
+    a run's probe and front records."""
+    scene = case.scene
+    probe = _series(folder, "probe")
+    front = _series(folder, "front")
+    t = front["time_s"].to_numpy()
+    arrival = arrival_time(t, front["front_m"].to_numpy(), scene.obstacle_position)
+    front_velocity = (scene.obstacle_position - scene.gate_x_downstream) / arrival \
+        if arrival > 0 else float("nan")
+    tp = probe["time_s"].to_numpy()
+    thickness = probe["thickness_m"].to_numpy()
+    window = quasi_steady_window(tp, thickness, arrival if math.isfinite(arrival) else tp[-1])
+    if not window.any():
+        return {"flow_thickness_m": float("nan"), "depth_averaged_velocity_m_s": float("nan"),
+                "front_velocity_m_s": front_velocity, "arrival_time_s": arrival,
+                "steady_window_s": [float("nan"), float("nan")]}
+    return {"flow_thickness_m": float(thickness[window].mean()),
+            "depth_averaged_velocity_m_s": float(probe["u_m_s"].to_numpy()[window].mean()),
+            "front_velocity_m_s": front_velocity, "arrival_time_s": arrival,
+            "steady_window_s": [float(tp[window][0]), float(tp[window][-1])],
+            "steady_tolerance": STEADY_TOLERANCE}
+
+
+def summarize_flume(folder, undisturbed=None, undisturbed_folder=None):
+    """Summary of one flume run from its records (any solver).
+
+    undisturbed: the undisturbed-flow measurements (from the run without obstacle)
+    for a run with an obstacle; computed from this folder when it has no obstacle.
+    """
+    folder = Path(folder)
+    case = load_case(folder / "case.toml")
+    run = json.loads((folder / "run.json").read_text())
+    scene = case.scene
+    spacing = run.get("particle_spacing_m", run.get("grain_diameter_m"))
+    flow = undisturbed or undisturbed_flow(folder, case)
+    slope = math.radians(scene.slope_deg)
+    material = case.material
+    h, u, u_front = (flow["flow_thickness_m"], flow["depth_averaged_velocity_m_s"],
+                     flow["front_velocity_m_s"])
+    summary = {"material": "mud" if case.solver == "sph" else "grain",
+               "solver": run["solver"], "status": run["status"], "reason": run["reason"],
+               "slope_deg": scene.slope_deg,
+               "particle_spacing_m" if case.solver == "sph" else "grain_diameter_m": spacing,
+               **{k: v for k, v in flow.items()},
+               "froude_front": _froude(u_front, h, slope),
+               "froude_depth_averaged": _froude(u, h, slope),
+               "obstacle_height_m": scene.obstacle_height}
+    if case.solver == "sph" and math.isfinite(h) and h > 0 and math.isfinite(u):
+        summary["reynolds"] = float(reynolds_mud(material.density, u, h, material.yield_stress,
+                                                 material.consistency, material.flow_index))
+    if scene.obstacle_height is not None:
+        summary.update(_wall_measurements(folder, case, run, spacing))
+        if undisturbed_folder is not None:
+            summary.update(_dead_zone(folder, undisturbed_folder, scene, spacing))
+    for key in ("particles", "steps", "wall_time_s", "particle_steps_per_s", "diagnostics"):
+        if key in run:
+            summary[key] = run[key]
+    summary["particles"] = run.get("fluid_particles_final", run.get("particles"))
+    return summary
+
+
+def _froude(velocity, thickness, slope):
+    if not (math.isfinite(velocity) and math.isfinite(thickness)) or thickness <= 0:
+        return float("nan")
+    return float(froude_number(velocity, thickness, slope))
+
+
+def _wall_measurements(folder, case, run, spacing):
+    scene = case.scene
+    tag = f"lc{run['sensor_thicknesses_m'][0] / spacing:g}"
+    out = {"p_max_pa": {}, "sensor_thickness_m": run["sensor_thicknesses_m"][0],
+           "lowpass_window_s": LOWPASS_WINDOW_S, "impact_threshold_pa": IMPACT_THRESHOLD_PA,
+           "peak_window_s": PEAK_WINDOW_S}
+    glob = None
+    for name in ("global", "foot", "centre", "top"):
+        frame = _series(folder, f"wall_{name}_{tag}")
+        signals, filtered = pressure_signals(frame["time_s"].to_numpy(),
+                                             frame["pressure_pa"].to_numpy())
+        out["p_max_pa"][name] = signals["p_max_pa"]
+        if name == "global":
+            glob = (frame["time_s"].to_numpy(), filtered, signals)
+    t, filtered, signals = glob
+    out.update({k: signals[k] for k in ("p_peak_pa", "p_peak_time_s", "p_plateau_pa",
+                                        "impact_time_s")})
+    force = wall_force(t, filtered, scene.obstacle_height)
+    out["max_force_per_width_n_m"] = float(force.max())
+    out["impact_impulse_n_s_m"] = impulse(t, force, signals["impact_time_s"], PEAK_WINDOW_S) \
+        if math.isfinite(signals["impact_time_s"]) else 0.0
+    profile = _series(folder, "wall_profile")
+    if profile is not None and not profile.empty:
+        bins = sorted(int(c.split("_")[1]) for c in profile.columns if c.startswith("pressure_"))
+        height = scene.obstacle_height
+        centres = (np.array(bins) + 0.5) * height / len(bins)
+        pressures = profile[[f"pressure_{k}_pa" for k in bins]].to_numpy()
+        totals = np.nansum(np.clip(pressures, 0.0, None), axis=1)
+        k = int(np.argmax(totals))
+        z_cp, _ = centre_of_pressure(centres, np.clip(pressures[k], 0.0, None))
+        out["centre_of_pressure_m"] = z_cp
+        moments = [centre_of_pressure(centres, np.clip(row, 0.0, None)) for row in pressures]
+        out["max_overturning_moment_n"] = float(max(
+            (zc * f for zc, f in moments if math.isfinite(zc)), default=0.0))
+    peak, plateau = out["p_peak_pa"], out["p_plateau_pa"]
+    out["regime"] = "jet" if (math.isfinite(peak) and peak > plateau) else "dead-zone"
+    probe = _series(folder, "probe")
+    if probe is not None and math.isfinite(signals["impact_time_s"]):
+        near = probe["time_s"] <= signals["impact_time_s"] + 0.05
+        overtop = probe.loc[near, "top_m"].max() > scene.obstacle_height
+        out["flow_criterion"] = "jet overtops at impact" if overtop else "no overtopping jet"
+    return out
+
+
+def _dead_zone(folder, undisturbed_folder, scene, spacing):
+    index, with_obstacle = _free_surface_mean(folder)
+    index0, without = _free_surface_mean(undisturbed_folder)
+    if with_obstacle is None or without is None:
+        return {}
+    n = min(with_obstacle.size, without.size)
+    grid_x = scene.gate_x_downstream + 2 * spacing * np.arange(n)
+    length = dead_zone_length(grid_x, with_obstacle[:n], without[:n], scene.obstacle_position,
+                              spacing)
+    angle = scene.slope_deg - math.degrees(math.atan2(scene.obstacle_height, length)) \
+        if length > 0 else float("nan")
+    return {"dead_zone_length_m": length, "dead_zone_angle_deg": angle,
+            "dead_zone_threshold_m": spacing}

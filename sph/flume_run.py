@@ -1,0 +1,93 @@
+"""One SPH run of a flume case: particles, sensors from the scene, reservoir and
+outflow operations, the run loop. Writes raw records only (sensor series,
+snapshots, run facts); comparison/ derives the summary from them.
+"""
+from dataclasses import dataclass
+
+from cases import Rectangle
+from cases.results import ResultsFolder
+from cases.sensors import BoxSensor, FreeSurfaceSensor, ProfileSensor, SurgeFront
+
+from .model import Model
+from .operations import ConstantHeadReservoir, Outflow
+from .particles import boundary_rows
+from .simulation import Simulation
+
+PROFILE_INTERVAL_S = 1e-3
+FREE_SURFACE_INTERVAL_S = 0.01
+DEFAULT_SENSOR_THICKNESS_SPACINGS = 4
+
+
+@dataclass(frozen=True)
+class FlumeRecords:
+    """Where a run put its records, and the facts the comparison layer needs."""
+
+    folder: object
+    outcome: object
+    particle_spacing: float
+    sensor_thicknesses: tuple
+    diagnostics: dict
+    fluid_particles: int
+
+
+def flume_sensors(case, sensor_thicknesses):
+    """The sensors of a flume case, all located from the scene."""
+    scene, spacing = case.scene, case.sph.particle_spacing
+    interval = case.run.sample_interval
+    sensors = [SurgeFront("front", interval, spacing),
+               BoxSensor("probe", Rectangle(scene.obstacle_position - 2 * spacing,
+                                            scene.obstacle_position + 2 * spacing, 0.0,
+                                            scene.reservoir_wall_height), interval, spacing),
+               FreeSurfaceSensor("free_surface", scene.gate_x_downstream, scene.bed_end,
+                                 2 * spacing, spacing, FREE_SURFACE_INTERVAL_S)]
+    if scene.obstacle_height is not None:
+        # the probe sits against the wall face when there is one
+        sensors[1] = BoxSensor("probe", Rectangle(scene.obstacle_position - 4 * spacing,
+                                                  scene.obstacle_position, 0.0,
+                                                  scene.reservoir_wall_height), interval, spacing)
+        for thickness in sensor_thicknesses:
+            tag = f"lc{thickness / spacing:g}"
+            for name, box in scene.wall_sensor_boxes(thickness).items():
+                sensors.append(BoxSensor(f"wall_{name}_{tag}", box, interval, spacing))
+        bins = max(1, int(round(scene.obstacle_height / (2 * spacing))))
+        profile_box = Rectangle(scene.obstacle_position - DEFAULT_SENSOR_THICKNESS_SPACINGS *
+                                spacing, scene.obstacle_position, 0.0, scene.obstacle_height)
+        sensors.append(ProfileSensor("wall_profile", profile_box, bins, PROFILE_INTERVAL_S))
+    return sensors
+
+
+def run_flume(case, out_dir, allow_coarse=False, sensor_thicknesses=None, progress=True,
+              threads=None):
+    """Run a flume case to its end time; returns FlumeRecords."""
+    scene, spacing = case.scene, case.sph.particle_spacing
+    if sensor_thicknesses is None:
+        sensor_thicknesses = (DEFAULT_SENSOR_THICKNESS_SPACINGS * spacing,)
+    model = Model.from_case(case, allow_coarse=allow_coarse, threads=threads)
+    for line in model.report.lines():
+        print(line)
+    results = ResultsFolder(out_dir)
+    results.write_case(case)
+    results.write_versions({"threads": model.threads})
+    wall = boundary_rows(case.sph.smoothing_ratio) * spacing
+    operations = [Outflow(scene.bed_end, -wall, case.run.sample_interval)]
+    if scene.reservoir_mode == "constant-head":
+        block = scene.fluid_blocks()[0].shape
+        operations.append(ConstantHeadReservoir(block, spacing, model.prm.rho0, model.prm.c,
+                                                model.prm.gz))
+    simulation = Simulation(model, results, flume_sensors(case, sensor_thicknesses),
+                            case.run.end_time, solids=scene.solids(wall),
+                            snapshot_interval_s=case.run.snapshot_interval,
+                            checkpoint_interval_s=case.run.checkpoint_interval,
+                            progress=progress, operations=operations)
+    outcome = simulation.run()
+    results.write_json("run.json", {
+        "solver": "sph", "status": outcome.status, "reason": outcome.reason,
+        "particle_spacing_m": spacing, "sensor_thicknesses_m": list(sensor_thicknesses),
+        "simulated_time_s": outcome.simulated_time_s, "steps": outcome.steps,
+        "wall_time_s": outcome.wall_time_s, "particle_steps": outcome.particle_steps,
+        "particle_steps_per_s": outcome.particle_steps_per_s,
+        "fluid_particles_final": int(model.pa.fluid_idx.size),
+        "sound_speed_m_s": model.prm.c, "viscosity_max_pa_s": model.prm.viscosity_max,
+        "diagnostics": model.diagnostics()})
+    return FlumeRecords(results.path, outcome, spacing, tuple(sensor_thicknesses),
+                        model.diagnostics(), int(model.pa.fluid_idx.size))
