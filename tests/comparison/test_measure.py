@@ -1,0 +1,54 @@
+"""Measurements from records on synthetic series with known answers."""
+import numpy as np
+import pytest
+
+from comparison.measure import (centre_of_pressure, dead_zone_length, impulse, lowpass,
+                                pressure_signals, quasi_steady_window)
+
+pytestmark = pytest.mark.unit
+
+
+def test_lowpass_keeps_a_constant_and_removes_a_fast_oscillation():
+    t = np.arange(0.0, 1.0, 1e-4)
+    assert np.allclose(lowpass(t, np.full(t.size, 3.0), 5e-3), 3.0)
+    # a 1 kHz wave averages out over a 5 ms window (5 periods)
+    wave = np.sin(2 * np.pi * 1000.0 * t)
+    assert np.max(np.abs(lowpass(t, wave, 5e-3)[100:-100])) < 1e-3
+
+
+def test_pressure_signals_of_a_peak_then_plateau():
+    t = np.arange(0.0, 2.0, 1e-3)
+    impact = 0.5
+    p = np.where(t < impact, 0.0, 400.0) + np.where(
+        (t >= impact) & (t < impact + 0.05), 600.0, 0.0)
+    s, _ = pressure_signals(t, p)
+    assert s["impact_time_s"] == pytest.approx(impact, abs=3e-3)  # the 5 ms filter smears it
+    assert s["p_peak_pa"] == pytest.approx(1000.0, rel=1e-6)
+    assert s["p_plateau_pa"] == pytest.approx(400.0, rel=1e-6)
+    assert s["p_max_pa"] == pytest.approx(1000.0, rel=1e-6)
+
+
+def test_quasi_steady_window_excludes_the_front():
+    t = np.linspace(0.0, 1.0, 101)
+    h = np.where(t < 0.3, 0.0, np.where(t < 0.4, 0.03, 0.02))
+    window = quasi_steady_window(t, h, 0.3)
+    assert not window[t < 0.4].any() and window[t >= 0.4].all()
+
+
+def test_dead_zone_length_walks_upstream_from_the_wall():
+    x = np.arange(0.0, 2.0, 0.01)
+    without = np.full(x.size, 0.02)
+    with_obstacle = without + np.where((x > 1.7) & (x < 2.0), 0.01, 0.0)
+    length = dead_zone_length(x, with_obstacle, without, wall_x=2.0, threshold_m=0.005)
+    assert length == pytest.approx(0.29, abs=0.011)
+
+
+def test_centre_of_pressure_and_impulse():
+    z = (np.arange(10) + 0.5) * 0.003
+    z_cp, force = centre_of_pressure(z, np.full(10, 100.0))
+    assert z_cp == pytest.approx(0.015) and force == pytest.approx(3.0)
+    # hydrostatic (triangular) profile: resultant at a third of the height
+    z_cp, _ = centre_of_pressure(z, 0.03 - z)
+    assert z_cp == pytest.approx(0.01, rel=0.02)
+    t = np.linspace(0.0, 1.0, 1001)
+    assert impulse(t, np.full(t.size, 2.0), 0.2, 0.1) == pytest.approx(0.2, rel=1e-9)
