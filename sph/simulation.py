@@ -160,9 +160,11 @@ class Simulation:
                             f"watched value changed by less than {self.steady.tolerance:g} over "
                             f"{self.steady.window_s:g} s")
                         break
-                if self.checkpoint_path and time.time() - last_checkpoint > self.checkpoint_interval_s:
+                if time.time() - last_checkpoint > self.checkpoint_interval_s:
+                    # a killed run keeps its series up to the last flush
                     self.results.flush_series()
-                    save_checkpoint(self.checkpoint_path, model)
+                    if self.checkpoint_path:
+                        save_checkpoint(self.checkpoint_path, model)
                     last_checkpoint = time.time()
         except BlowUp as err:
             status, reason = "failed", str(err)
