@@ -4,8 +4,6 @@ thickness h at the obstacle position; the obstacle height is set to H = h / 0.86
 `run_solver(case, out_dir)` function that writes a results folder of raw records;
 both summaries are derived here, by the same code for every solver.
 """
-import dataclasses
-import json
 import math
 from pathlib import Path
 

@@ -27,7 +27,7 @@ import numpy as np
 
 from cases import loads_case
 
-from .integrator import (_correct, _predict, evaluate_rates, next_time_step, rebuild_list)
+from .integrator import _correct, _predict, next_time_step, rebuild_list
 from .interactions import (extrapolate_boundary_flow, extrapolate_boundary_stress,
                            momentum_and_continuity, strain_rate_and_stress)
 from .model import Model

@@ -5,13 +5,11 @@ snapshots, run facts); comparison/ derives the summary from them.
 from dataclasses import dataclass
 
 from cases import Rectangle
-from cases.results import ResultsFolder
 from cases.sensors import BoxSensor, FreeSurfaceSensor, ProfileSensor, SurgeFront
 
-from .model import Model
 from .operations import ConstantHeadReservoir, Outflow
 from .particles import boundary_rows
-from .simulation import Simulation
+from .simulation import Simulation, start_run
 
 PROFILE_INTERVAL_S = 1e-3
 FREE_SURFACE_INTERVAL_S = 0.01
@@ -62,12 +60,7 @@ def run_flume(case, out_dir, allow_coarse=False, sensor_thicknesses=None, progre
     scene, spacing = case.scene, case.sph.particle_spacing
     if sensor_thicknesses is None:
         sensor_thicknesses = (DEFAULT_SENSOR_THICKNESS_SPACINGS * spacing,)
-    model = Model.from_case(case, allow_coarse=allow_coarse, threads=threads)
-    for line in model.report.lines():
-        print(line)
-    results = ResultsFolder(out_dir)
-    results.write_case(case)
-    results.write_versions({"threads": model.threads})
+    model, results = start_run(case, out_dir, allow_coarse, threads)
     wall = boundary_rows(case.sph.smoothing_ratio) * spacing
     operations = [Outflow(scene.bed_end, -wall, case.run.sample_interval)]
     if scene.reservoir_mode == "constant-head":

@@ -15,10 +15,10 @@ import math
 import numba
 import numpy as np
 
-from .interactions import (FLUID, equation_of_state, extrapolate_boundary_flow,
+from .interactions import (equation_of_state, extrapolate_boundary_flow,
                            extrapolate_boundary_stress, filter_density, momentum_and_continuity,
                            strain_rate_and_stress, time_step_limits)
-from .neighbours import build_verlet_list, max_displacement_sq, minimum_image
+from .neighbours import build_verlet_list, max_displacement_sq
 
 # The particle arrays, one namedtuple so kernels take one argument.
 Particles = collections.namedtuple("Particles", [

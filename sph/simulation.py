@@ -183,6 +183,22 @@ class Simulation:
         return self.outcome
 
 
+def start_run(case, out_dir, allow_coarse=False, threads=None):
+    """Build a case's Model and its results folder (case as run, versions with the thread
+    count) and print the numerics the model chose. Returns (model, results)."""
+    from cases.results import ResultsFolder
+
+    from .model import Model
+
+    model = Model.from_case(case, allow_coarse=allow_coarse, threads=threads)
+    results = ResultsFolder(out_dir)
+    results.write_case(case)
+    results.write_versions({"threads": model.threads})
+    for line in model.report.lines():
+        print(line)
+    return model, results
+
+
 def save_checkpoint(path, model):
     """Every array of the model and its clocks, written atomically (.npz)."""
     import os

@@ -29,12 +29,12 @@ from pathlib import Path
 import numpy as np
 
 from cases import CaseError, load_case
-from cases.results import ResultsFolder, atomic_write_text
+from cases.results import atomic_write_text
 from cases.scenes import GRAVITY
 from cases.sensors import PenetrationSensor, SurgeFront
-from sph.model import BlowUp, Model
+from sph.model import BlowUp
 from sph.particles import boundary_rows
-from sph.simulation import Simulation
+from sph.simulation import Simulation, start_run
 
 from .data import read_table
 
@@ -129,13 +129,8 @@ def run_collapse(case, out_dir, allow_coarse=False, progress=True, stop_at_penet
     d = case.sph.particle_spacing
     width = case.scene.column_width
     started = time.time()
-    model = Model.from_case(case, allow_coarse=allow_coarse)
+    model, results = start_run(case, out_dir, allow_coarse)
     build_s = time.time() - started
-    results = ResultsFolder(out_dir)
-    results.write_case(case)
-    results.write_versions({"threads": _threads()})
-    for line in model.report.lines():
-        print(line)
     front = SurgeFront("front", case.run.sample_interval, d)
     solids = case.scene.solids(boundary_rows(case.sph.smoothing_ratio) * d)
     penetration = PenetrationSensor("penetration", solids, case.run.sample_interval, d)
@@ -200,9 +195,6 @@ def run_collapse(case, out_dir, allow_coarse=False, progress=True, stop_at_penet
     return CollapseResult(summary, t_star, z_star)
 
 
-def _threads():
-    import numba
-    return numba.get_num_threads()
 
 
 def _plot(path, case, t_star, z_star, data, summary):

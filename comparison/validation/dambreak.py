@@ -56,13 +56,13 @@ from pathlib import Path
 import numpy as np
 
 from cases import CaseError, Rectangle, load_case
-from cases.results import ResultsFolder, atomic_write_text
+from cases.results import atomic_write_text
 from cases.scenes import GRAVITY
 from cases.sensors import (BoxSensor, DepthProbe, PenetrationSensor, SensorOnView, SurgeFront,
                            WallPressureSensor)
-from sph.model import BlowUp, Model
+from sph.model import BlowUp
 from sph.particles import boundary_rows
-from sph.simulation import Simulation
+from sph.simulation import Simulation, start_run
 
 from .data import read_table
 
@@ -305,13 +305,8 @@ def run_dambreak(case, out_dir, allow_coarse=False, progress=True, snapshots=Tru
     counts such particles (PenetrationSensor: wall_penetrations_max in the summary)."""
     out_dir = Path(out_dir)
     build_started = time.time()
-    model = Model.from_case(case, allow_coarse=allow_coarse)
+    model, results = start_run(case, out_dir, allow_coarse)
     build_s = time.time() - build_started
-    results = ResultsFolder(out_dir)
-    results.write_case(case)
-    results.write_versions({"threads": _threads()})
-    for line in model.report.lines():
-        print(line)
     sensors = sensors_for(case, model)
     d = case.sph.particle_spacing
     solids = case.scene.solids(boundary_rows(case.sph.smoothing_ratio) * d)
@@ -395,9 +390,6 @@ def _write_experiment(out_dir, exp):
                                       for row in np.column_stack([t, ts, v])) + "\n")
 
 
-def _threads():
-    import numba
-    return numba.get_num_threads()
 
 
 def _plot_all(out_dir, case, t_star, columns, summary):

@@ -20,10 +20,8 @@ import numpy as np
 
 from cases import Rectangle, load_case
 from cases.analytic import herschel_bulkley_film, newtonian_film
-from cases.results import ResultsFolder
 from cases.sensors import ProfileSensor
-from sph.model import Model
-from sph.simulation import Simulation, SteadyCriterion
+from sph.simulation import Simulation, SteadyCriterion, start_run
 
 FILM_CASES = {"hb": "film_hb", "newtonian": "film_newtonian"}
 AVERAGE_SAMPLES = 5
@@ -67,12 +65,7 @@ def run_film(case, out_dir, allow_coarse=False, progress=True, threads=None):
     """Run the film case to steady state and compare with the analytic profile."""
     spacing = case.sph.particle_spacing
     layers = int(round(case.scene.fluid_depth / spacing))
-    model = Model.from_case(case, allow_coarse=allow_coarse, threads=threads)
-    results = ResultsFolder(out_dir)
-    results.write_case(case)
-    results.write_versions({"threads": model.threads})
-    for line in model.report.lines():
-        print(line)
+    model, results = start_run(case, out_dir, allow_coarse, threads)
     profile = ProfileSensor("profile", Rectangle(0.0, case.scene.length, 0.0, layers * spacing),
                             layers, case.run.sample_interval)
     steady = SteadyCriterion(top_layer_velocity(spacing), case.run.steady_tolerance,
