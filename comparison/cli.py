@@ -122,7 +122,7 @@ def cmd_run(args):
 
         def run_solver(c, out_dir):
             return run_flume(c, out_dir, allow_coarse=args.allow_coarse,
-                             progress=not args.quiet, threads=args.threads)
+                             progress=not args.quiet, threads=args.threads, resume=args.resume)
     else:
         raise CaseError(f"{args.case}: material.kind = 'grain': the grain pair runs through "
                         "the LIGGGHTS bridge, which `flume run` does not drive yet")
@@ -204,6 +204,8 @@ def build_parser():
     run.add_argument("--end-time", type=float, help="simulated time of each run [s]")
     run.add_argument("--out", help="results folder")
     run.add_argument("--allow-coarse", action="store_true")
+    run.add_argument("--resume", action="store_true", help="continue each run of the pair from "
+                     "its checkpoint in the results folder (a killed run, or a longer end time)")
     run.add_argument("--threads", type=int, help="numba threads")
     run.add_argument("--quiet", action="store_true", help="no progress bar")
     run.add_argument("--json", action="store_true", help="last stdout line: one JSON object")

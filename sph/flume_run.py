@@ -55,8 +55,13 @@ def flume_sensors(case, sensor_thicknesses):
 
 
 def run_flume(case, out_dir, allow_coarse=False, sensor_thicknesses=None, progress=True,
-              threads=None):
-    """Run a flume case to its end time; returns FlumeRecords."""
+              threads=None, resume=False):
+    """Run a flume case to its end time; returns FlumeRecords.
+
+    The run checkpoints to out_dir/checkpoint.npz every run.checkpoint_interval_s of wall
+    time and at its end; resume=True continues from that checkpoint (a killed run, or a
+    finished one whose end time was raised) and gives the same records as one
+    uninterrupted run."""
     scene, spacing = case.scene, case.sph.particle_spacing
     if sensor_thicknesses is None:
         sensor_thicknesses = (DEFAULT_SENSOR_THICKNESS_SPACINGS * spacing,)
@@ -71,7 +76,10 @@ def run_flume(case, out_dir, allow_coarse=False, sensor_thicknesses=None, progre
                             case.run.end_time, solids=scene.solids(wall),
                             snapshot_interval_s=case.run.snapshot_interval,
                             checkpoint_interval_s=case.run.checkpoint_interval,
+                            checkpoint_path=results.path / "checkpoint.npz",
                             progress=progress, operations=operations)
+    if resume and (results.path / "checkpoint.npz").exists():
+        simulation.resume_from(results.path / "checkpoint.npz")
     outcome = simulation.run()
     results.write_json("run.json", {
         "solver": "sph", "status": outcome.status, "reason": outcome.reason,

@@ -96,6 +96,7 @@ class Model:
         self.initial_fluid_mass = float(particles.mass[particles.fluid_idx].sum())
         self.inserted_mass = 0.0
         self.removed_mass = 0.0
+        self.builds_at_reorder = 0
         self.threads = 1 if particles.x.size < SERIAL_BELOW_PARTICLES else numba.get_num_threads()
         self._rebuild()
         evaluate_rates(self.pa, self.prm, self.nbr_start, self.nbr, self.pair_factor)

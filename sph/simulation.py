@@ -90,6 +90,7 @@ class Simulation:
         self.checkpoint_interval_s = checkpoint_interval_s
         self.progress = progress
         self.operations = list(operations)
+        self.resumed = False
         for sensor in self.sensors:
             results.add_series(sensor.name, sensor.quantities)
 
@@ -119,6 +120,26 @@ class Simulation:
             self.snapshot_index += 1
         return view
 
+    def resume_from(self, checkpoint_path):
+        """Continue a run from its checkpoint: the model's exact state, the sensor series
+        written so far, and every schedule moved past the checkpoint's time."""
+        load_checkpoint(checkpoint_path, self.model)
+        t = self.model.time_s
+        import pandas as pd
+
+        for name, series in self.results.series.items():
+            if series.path.exists():
+                frame = pd.read_csv(series.path)
+                series.restore(frame[frame["time_s"] <= t + 1e-12].to_numpy().tolist())
+        schedules = [sensor.schedule for sensor in self.sensors]
+        schedules += [operation.schedule for operation in self.operations]
+        if self.snapshots is not None:
+            schedules.append(self.snapshots)
+            self.snapshot_index = int(math.floor(t / self.snapshots.interval_s + 1e-9)) + 1
+        for schedule in schedules:
+            schedule.due(t)
+        self.resumed = True
+
     def run(self):
         """Run to the end (or the steady criterion). Raises BlowUp after saving what it has."""
         model = self.model
@@ -126,13 +147,13 @@ class Simulation:
         last_checkpoint = started
         start_steps = model.step_count
         start_particle_steps = int(model.counters[7])
-        builds_at_reorder = model.counters[5]
         bar = tqdm(total=self.end_time_s, initial=model.time_s, unit="s", disable=not self.progress,
                    file=sys.stderr, bar_format="{l_bar}{bar}| {n:.3f}/{total:.3f} s sim "
                    "[{elapsed}<{remaining}{postfix}]")
         status, reason = "finished", "reached end_time"
         try:
-            self._record()
+            if not self.resumed:
+                self._record()
             while model.time_s < self.end_time_s - 1e-12:
                 target = self._next_stop()
                 model.advance_to(target)
@@ -145,9 +166,9 @@ class Simulation:
                     i = int(penetrating[0])
                     raise BlowUp("particle through a wall", model.step_count, model.time_s,
                                  int(model.ids[i]), (model.pa.x[i], model.pa.z[i]))
-                if model.counters[5] - builds_at_reorder >= REORDER_EVERY_LIST_BUILDS:
+                if model.counters[5] - model.builds_at_reorder >= REORDER_EVERY_LIST_BUILDS:
                     model.reorder()
-                    builds_at_reorder = model.counters[5]
+                    model.builds_at_reorder = int(model.counters[5])
                 wall = time.time() - started
                 bar.n = model.time_s
                 bar.set_postfix_str(f"{model.step_count} steps, "
@@ -172,6 +193,8 @@ class Simulation:
         finally:
             bar.close()
             self.results.flush_series()
+            if self.checkpoint_path and status != "failed":
+                save_checkpoint(self.checkpoint_path, model)
             self.outcome = RunOutcome(status, reason, model.time_s, model.step_count,
                                       time.time() - started,
                                       int(model.counters[7]) - start_particle_steps)
@@ -208,7 +231,9 @@ def save_checkpoint(path, model):
     arrays.update(nbr_start=model.nbr_start, nbr=model.nbr, pair_factor=model.pair_factor,
                   ids=model.ids, counters=model.counters,
                   clocks=np.array([model.time_s, model.dt, model.step_count,
-                                   model.max_density_deviation]))
+                                   model.max_density_deviation, model.builds_at_reorder,
+                                   model.initial_fluid_mass, model.inserted_mass,
+                                   model.removed_mass]))
     fd, tmp = tempfile.mkstemp(dir=os.path.dirname(os.path.abspath(path)), suffix=".npz")
     os.close(fd)
     np.savez(tmp, **arrays)
@@ -226,6 +251,9 @@ def load_checkpoint(path, model):
     clocks = data["clocks"]
     model.time_s, model.dt = float(clocks[0]), float(clocks[1])
     model.step_count, model.max_density_deviation = int(clocks[2]), float(clocks[3])
+    model.builds_at_reorder = int(clocks[4])
+    model.initial_fluid_mass, model.inserted_mass, model.removed_mass = (
+        float(clocks[5]), float(clocks[6]), float(clocks[7]))
     if not math.isfinite(model.dt):
         raise ValueError(f"checkpoint {path}: time step is not finite")
     return model
