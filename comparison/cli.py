@@ -136,6 +136,16 @@ def cmd_run(args):
     return 0
 
 
+def cmd_bench_flume(args):
+    from comparison.bench_flume import run_flume_benchmark
+
+    summary = run_flume_benchmark(window_s=args.window, threads=args.threads)
+    _emit(summary, args.json, ["window_wall_time_s", "window_steps", "particle_steps_per_s",
+                               "estimated_particles", "estimated_steps",
+                               "estimated_full_run_s"])
+    return 0
+
+
 def build_parser():
     parser = argparse.ArgumentParser(prog="flume", description=__doc__)
     sub = parser.add_subparsers(dest="command", required=True)
@@ -226,6 +236,12 @@ def build_parser():
                      help="skip the two-size memory measurement")
     sph.add_argument("--json", action="store_true", help="last stdout line: one JSON object")
     sph.set_defaults(func=cmd_bench_sph)
+    fl = bsub.add_parser("flume", help="mud flume window at 2.5 mm, 12 deg; estimate of a full "
+                         "1.25 mm, 2 s obstacle run")
+    fl.add_argument("--window", type=float, default=0.1, help="simulated window [s]")
+    fl.add_argument("--threads", type=int, help="numba threads")
+    fl.add_argument("--json", action="store_true", help="last stdout line: one JSON object")
+    fl.set_defaults(func=cmd_bench_flume)
     return parser
 
 

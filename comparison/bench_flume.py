@@ -1,0 +1,57 @@
+"""`flume bench flume`: cost of the mud flume, measured on a short window and extrapolated.
+
+Runs the shipped mud flume with an obstacle (H = 30 mm) at the window's spacing
+(2.5 mm, 12 deg) for `window_s` of simulated time from the release, measures the
+particle-steps per second, and estimates the wall time of a full obstacle run at
+the target spacing (1.25 mm, 2 s simulated): particles = the reservoir's plus a
+flowing layer of the study's thickness (25 mm) from the gate to the wall, steps =
+simulated time / the time step that the limits give at the target spacing (the
+acoustic and viscous limits, whichever binds), at the measured per-particle rate.
+"""
+import math
+import tempfile
+import time
+
+from cases import load_case
+from sph.defaults import sound_speed, viscosity_max
+from sph.flume_run import run_flume
+
+FLOW_THICKNESS_M = 0.025
+
+
+def estimate_full_run(case, particle_steps_per_s, end_time_s):
+    """(particles, steps, seconds) of a run of `case` to end_time_s at the measured rate."""
+    scene, num = case.scene, case.sph
+    d = num.particle_spacing
+    h = num.smoothing_ratio * d
+    particles = (scene.reservoir_length * scene.reservoir_depth
+                 + FLOW_THICKNESS_M * (scene.obstacle_position - scene.gate_x_downstream)) / d**2
+    c = sound_speed(case).value
+    eta = viscosity_max(case).value
+    limits = [h / c]
+    if math.isfinite(eta):
+        limits.append(case.material.density * h * h / eta)
+    dt = num.time_step_factor * min(limits)
+    steps = end_time_s / dt
+    return particles, steps, particles * steps / particle_steps_per_s
+
+
+def run_flume_benchmark(window_spacing=0.0025, window_s=0.1, target_spacing=0.00125,
+                        target_end_time_s=2.0, slope_deg=12.0, threads=None):
+    base = load_case("mud_flume").with_scene(slope_deg=slope_deg, obstacle_height=0.03)
+    window = base.with_sph(particle_spacing=window_spacing).with_run(
+        end_time=window_s, sample_interval=0.002, snapshot_interval=0.0)
+    with tempfile.TemporaryDirectory() as folder:
+        started = time.perf_counter()
+        records = run_flume(window, folder, progress=False, threads=threads)
+        wall = time.perf_counter() - started
+    rate = records.outcome.particle_steps_per_s
+    target = base.with_sph(particle_spacing=target_spacing)
+    particles, steps, seconds = estimate_full_run(target, rate, target_end_time_s)
+    return {"window_spacing_m": window_spacing, "window_simulated_s": window_s,
+            "window_wall_time_s": wall, "window_steps": records.outcome.steps,
+            "window_particles_final": records.fluid_particles,
+            "particle_steps_per_s": rate, "target_spacing_m": target_spacing,
+            "target_simulated_s": target_end_time_s, "estimated_particles": particles,
+            "estimated_steps": steps, "estimated_full_run_s": seconds,
+            "binding_limit_window": records.diagnostics["time_step_binding_limit"]}
