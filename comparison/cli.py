@@ -124,8 +124,11 @@ def cmd_run(args):
             return run_flume(c, out_dir, allow_coarse=args.allow_coarse,
                              progress=not args.quiet, threads=args.threads, resume=args.resume)
     else:
-        raise CaseError(f"{args.case}: material.kind = 'grain': the grain pair runs through "
-                        "the LIGGGHTS bridge, which `flume run` does not drive yet")
+        from comparison.grain_records import write_common_records
+        from dem_bridge.flume import run_grain_flume
+
+        def run_solver(c, out_dir):
+            return write_common_records(c, run_grain_flume(c, out_dir, ranks=args.ranks))
     out = Path(args.out or f"results/{case.name}_{case.scene.slope_deg:g}deg")
     summary = run_pair(case, out, run_solver, obstacle_height=args.obstacle_height)
     print(f"results folder: {out}")
@@ -217,6 +220,7 @@ def build_parser():
     run.add_argument("--resume", action="store_true", help="continue each run of the pair from "
                      "its checkpoint in the results folder (a killed run, or a longer end time)")
     run.add_argument("--threads", type=int, help="numba threads")
+    run.add_argument("--ranks", type=int, help="MPI ranks of a LIGGGHTS flow run")
     run.add_argument("--quiet", action="store_true", help="no progress bar")
     run.add_argument("--json", action="store_true", help="last stdout line: one JSON object")
     run.set_defaults(func=cmd_run)

@@ -27,6 +27,7 @@ import numpy as np
 import pandas as pd
 
 from cases import load_case
+from cases.flume_sensors import wall_sensor_name
 
 from .formulas import froude_number, reynolds_mud
 
@@ -222,13 +223,15 @@ def _froude(velocity, thickness, slope):
 
 def _wall_measurements(folder, case, run, spacing):
     scene = case.scene
-    tag = f"lc{run['sensor_thicknesses_m'][0] / spacing:g}"
+    thickness = run["sensor_thicknesses_m"][0]
     out = {"p_max_pa": {}, "sensor_thickness_m": run["sensor_thicknesses_m"][0],
            "lowpass_window_s": LOWPASS_WINDOW_S, "impact_threshold_pa": IMPACT_THRESHOLD_PA,
            "peak_window_s": PEAK_WINDOW_S}
     glob = None
     for name in ("global", "foot", "centre", "top"):
-        frame = _series(folder, f"wall_{name}_{tag}")
+        frame = _series(folder, wall_sensor_name(name, thickness, spacing))
+        if frame is None:  # a solver that measures only the whole wall's force
+            continue
         signals, filtered = pressure_signals(frame["time_s"].to_numpy(),
                                              frame["pressure_pa"].to_numpy())
         out["p_max_pa"][name] = signals["p_max_pa"]

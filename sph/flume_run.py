@@ -4,16 +4,12 @@ snapshots, run facts); comparison/ derives the summary from them.
 """
 from dataclasses import dataclass
 
-from cases import Rectangle
-from cases.sensors import BoxSensor, FreeSurfaceSensor, ProfileSensor, SurgeFront
+from cases.flume_sensors import DEFAULT_SENSOR_THICKNESS_SPACINGS, flume_sensors
 
 from .operations import ConstantHeadReservoir, Outflow
 from .particles import boundary_rows
 from .simulation import Simulation, start_run
 
-PROFILE_INTERVAL_S = 1e-3
-FREE_SURFACE_INTERVAL_S = 0.01
-DEFAULT_SENSOR_THICKNESS_SPACINGS = 4
 
 
 @dataclass(frozen=True)
@@ -26,32 +22,6 @@ class FlumeRecords:
     sensor_thicknesses: tuple
     diagnostics: dict
     fluid_particles: int
-
-
-def flume_sensors(case, sensor_thicknesses):
-    """The sensors of a flume case, all located from the scene."""
-    scene, spacing = case.scene, case.sph.particle_spacing
-    interval = case.run.sample_interval
-    sensors = [SurgeFront("front", interval, spacing),
-               BoxSensor("probe", Rectangle(scene.obstacle_position - 2 * spacing,
-                                            scene.obstacle_position + 2 * spacing, 0.0,
-                                            scene.reservoir_wall_height), interval, spacing),
-               FreeSurfaceSensor("free_surface", scene.gate_x_downstream, scene.bed_end,
-                                 2 * spacing, spacing, FREE_SURFACE_INTERVAL_S)]
-    if scene.obstacle_height is not None:
-        # the probe sits against the wall face when there is one
-        sensors[1] = BoxSensor("probe", Rectangle(scene.obstacle_position - 4 * spacing,
-                                                  scene.obstacle_position, 0.0,
-                                                  scene.reservoir_wall_height), interval, spacing)
-        for thickness in sensor_thicknesses:
-            tag = f"lc{thickness / spacing:g}"
-            for name, box in scene.wall_sensor_boxes(thickness).items():
-                sensors.append(BoxSensor(f"wall_{name}_{tag}", box, interval, spacing))
-        bins = max(1, int(round(scene.obstacle_height / (2 * spacing))))
-        profile_box = Rectangle(scene.obstacle_position - DEFAULT_SENSOR_THICKNESS_SPACINGS *
-                                spacing, scene.obstacle_position, 0.0, scene.obstacle_height)
-        sensors.append(ProfileSensor("wall_profile", profile_box, bins, PROFILE_INTERVAL_S))
-    return sensors
 
 
 def run_flume(case, out_dir, allow_coarse=False, sensor_thicknesses=None, progress=True,
@@ -72,7 +42,7 @@ def run_flume(case, out_dir, allow_coarse=False, sensor_thicknesses=None, progre
         block = scene.fluid_blocks()[0].shape
         operations.append(ConstantHeadReservoir(block, spacing, model.prm.rho0, model.prm.c,
                                                 model.prm.gz))
-    simulation = Simulation(model, results, flume_sensors(case, sensor_thicknesses),
+    simulation = Simulation(model, results, flume_sensors(case, spacing, sensor_thicknesses),
                             case.run.end_time, solids=scene.solids(wall),
                             snapshot_interval_s=case.run.snapshot_interval,
                             checkpoint_interval_s=case.run.checkpoint_interval,
