@@ -22,6 +22,18 @@ def _emit(summary, as_json, keys):
         print(json.dumps(summary, default=float))
 
 
+def _report_validation(summary, out, as_json, keys):
+    """Print a validation's folder, failure (with a hint) and figures; the exit code."""
+    print(f"results folder: {out}")
+    if summary.get("failure"):
+        hint = ("; --count-penetrations lets the run go on and counts them"
+                if "through a wall" in summary["failure"] else "")
+        print(f"flume: run failed: {summary['failure']} (figures from the samples "
+              f"before it{hint})", file=sys.stderr)
+    _emit(summary, as_json, keys)
+    return 0 if summary["status"] != "failed" else 1
+
+
 def cmd_validate_film(args):
     from comparison.validation.film import film_case, run_film
 
@@ -49,14 +61,7 @@ def cmd_validate_dambreak(args):
     result = run_dambreak(case, out, allow_coarse=args.allow_coarse, progress=not args.quiet,
                           snapshots=not args.no_snapshots,
                           stop_at_penetration=not args.count_penetrations)
-    print(f"results folder: {out}")
-    if result.summary.get("failure"):
-        hint = ("; --count-penetrations lets the run go on and counts them"
-                if "through a wall" in result.summary["failure"] else "")
-        print(f"flume: run failed: {result.summary['failure']} (figures from the samples "
-              f"before it{hint})", file=sys.stderr)
-    _emit(result.summary, args.json, SUMMARY_KEYS)
-    return 0 if result.summary["status"] != "failed" else 1
+    return _report_validation(result.summary, out, args.json, SUMMARY_KEYS)
 
 
 def cmd_validate_collapse(args):
@@ -69,14 +74,7 @@ def cmd_validate_collapse(args):
     out = Path(args.out or f"results/collapse_{across}across")
     result = run_collapse(case, out, allow_coarse=args.allow_coarse, progress=not args.quiet,
                           stop_at_penetration=not args.count_penetrations)
-    print(f"results folder: {out}")
-    if result.summary.get("failure"):
-        hint = ("; --count-penetrations lets the run go on and counts them"
-                if "through a wall" in result.summary["failure"] else "")
-        print(f"flume: run failed: {result.summary['failure']} (figures from the samples "
-              f"before it{hint})", file=sys.stderr)
-    _emit(result.summary, args.json, SUMMARY_KEYS)
-    return 0 if result.summary["status"] != "failed" else 1
+    return _report_validation(result.summary, out, args.json, SUMMARY_KEYS)
 
 
 def cmd_bench_sph(args):
