@@ -206,6 +206,15 @@ class Simulation:
         return self.outcome
 
 
+def run_keeping_failure(simulation):
+    """Run; on a blow-up return (outcome so far, cause) instead of raising, so a validation
+    can analyse what was sampled before the failure. (outcome, None) otherwise."""
+    try:
+        return simulation.run(), None
+    except BlowUp as err:
+        return simulation.outcome, str(err)
+
+
 def start_run(case, out_dir, allow_coarse=False, threads=None):
     """Build a case's Model and its results folder (case as run, versions with the thread
     count) and print the numerics the model chose. Returns (model, results)."""

@@ -32,9 +32,8 @@ from cases import CaseError, load_case
 from cases.results import atomic_write_text
 from cases.scenes import GRAVITY
 from cases.sensors import PenetrationSensor, SurgeFront
-from sph.model import BlowUp
 from sph.particles import boundary_rows
-from sph.simulation import Simulation, start_run
+from sph.simulation import Simulation, run_keeping_failure, start_run
 
 from .data import read_table
 
@@ -138,11 +137,7 @@ def run_collapse(case, out_dir, allow_coarse=False, progress=True, stop_at_penet
                             solids=solids if stop_at_penetration else (),
                             snapshot_interval_s=case.run.snapshot_interval,
                             checkpoint_interval_s=case.run.checkpoint_interval, progress=progress)
-    try:
-        outcome = simulation.run()
-        failure = None
-    except BlowUp as err:  # keep and analyse what was sampled before the failure
-        outcome, failure = simulation.outcome, str(err)
+    outcome, failure = run_keeping_failure(simulation)
     rows = np.array(results.series["front"].rows, dtype=np.float64)
     t, z = rows[:, 0], rows[:, 1]
     pen = np.array(results.series["penetration"].rows, dtype=np.float64).reshape(-1, 3)

@@ -60,9 +60,8 @@ from cases.results import atomic_write_text
 from cases.scenes import GRAVITY
 from cases.sensors import (BoxSensor, DepthProbe, PenetrationSensor, SensorOnView, SurgeFront,
                            WallPressureSensor)
-from sph.model import BlowUp
 from sph.particles import boundary_rows
-from sph.simulation import Simulation, start_run
+from sph.simulation import Simulation, run_keeping_failure, start_run
 
 from .data import read_table
 
@@ -315,11 +314,7 @@ def run_dambreak(case, out_dir, allow_coarse=False, progress=True, snapshots=Tru
                             solids=solids if stop_at_penetration else (),
                             snapshot_interval_s=case.run.snapshot_interval if snapshots else 0.0,
                             checkpoint_interval_s=case.run.checkpoint_interval, progress=progress)
-    try:
-        outcome = simulation.run()
-        failure = None
-    except BlowUp as err:  # keep and analyse what was sampled before the failure
-        outcome, failure = simulation.outcome, str(err)
+    outcome, failure = run_keeping_failure(simulation)
     t = np.array([row[0] for row in results.series["h1"].rows])
     columns = {
         "h1_top": _column(results, "h1", "top_m"),
