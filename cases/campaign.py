@@ -1,0 +1,250 @@
+"""Campaign files: which pairs to run, read into a checked list of concrete cases.
+
+A campaign file (TOML) names groups; each group takes one case file, overrides
+some of its tables, and sweeps slopes, seeds (grain ensembles) and one-at-a-time
+relative changes of material parameters:
+
+    name = "quick"
+    description = "..."
+
+    [execution]
+    workers = 2              # Dask worker processes of a local cluster
+    threads_per_case = 1     # numba threads (SPH) or MPI ranks (LIGGGHTS) per case
+
+    [[group]]
+    name = "mud"
+    case = "mud_flume"       # shipped case name, or a path relative to this file
+    slopes_deg = [6.0, 12.0]
+    seeds = 1                # ensemble members per slope (grains; seed k = k-th prime
+                             # >= the case's dem.seed)
+    obstacle_height_m = 0.03 # optional: a fixed obstacle, no undisturbed run
+    [group.overrides.sph]    # any case-file table: merged key by key, then checked
+    particle_spacing_m = 0.005
+    [group.material_factors] # each factor one extra case per slope (one at a time)
+    yield_stress_pa = [0.8, 1.2]
+
+Every error names the campaign key, the value and what is allowed, before any run.
+"""
+import math
+import tomllib
+from dataclasses import dataclass, field
+from importlib import resources
+from pathlib import Path
+
+from .case import case_from_dict, shipped_case_path
+from .fields import CaseError
+
+GROUP_KEYS = {"name", "case", "slopes_deg", "seeds", "obstacle_height_m", "overrides",
+              "material_factors", "material_factor_slopes_deg"}
+TOP_KEYS = {"name", "description", "execution", "group"}
+EXECUTION_KEYS = {"workers", "threads_per_case"}
+OVERRIDE_TABLES = {"material", "scene", "sph", "dem", "run"}
+SLOPE_RANGE_DEG = (0.0, 60.0)
+FACTOR_RANGE = (0.1, 10.0)
+MAX_SEEDS = 1000
+
+
+@dataclass(frozen=True)
+class CampaignCase:
+    """One pair of a campaign: its id (folder name), group, the case to run, and what
+    was varied (ensemble member, material factor)."""
+
+    case_id: str
+    group: str
+    case: object
+    obstacle_height: float | None = None
+    ensemble_member: int | None = None
+    material_factor: tuple | None = None  # (case-file key, factor)
+
+
+@dataclass(frozen=True)
+class Campaign:
+    name: str
+    description: str
+    workers: int
+    threads_per_case: int
+    cases: tuple = field(default_factory=tuple)
+    source: str = ""
+
+
+def is_prime(n):
+    """True for a prime n (trial division; seeds are below 2**31)."""
+    if n < 2:
+        return False
+    if n % 2 == 0:
+        return n == 2
+    return all(n % k for k in range(3, math.isqrt(n) + 1, 2))
+
+
+def primes_from(start, count):
+    """The `count` smallest primes >= start (LIGGGHTS seeds must be primes > 10000)."""
+    found, n = [], max(2, int(start))
+    while len(found) < count:
+        if is_prime(n):
+            found.append(n)
+        n += 1
+    return found
+
+
+def _check_keys(table, allowed, context):
+    unknown = sorted(set(table) - allowed)
+    if unknown:
+        raise CaseError(f"{context}: unknown key(s) {', '.join(unknown)}; allowed: "
+                        f"{', '.join(sorted(allowed))}")
+
+
+def _whole(value, context, low, high):
+    if isinstance(value, bool) or not isinstance(value, int) or not low <= value <= high:
+        raise CaseError(f"{context} = {value!r}: allowed: a whole number from {low} to {high}")
+    return value
+
+
+def _numbers(values, context, low, high):
+    if not isinstance(values, list) or not values:
+        raise CaseError(f"{context} = {values!r}: allowed: a non-empty list of numbers")
+    for v in values:
+        if isinstance(v, bool) or not isinstance(v, (int, float)) or not low <= v <= high:
+            raise CaseError(f"{context}: value {v!r} out of range; allowed: {low:g} to {high:g}")
+    return [float(v) for v in values]
+
+
+def _merge(base, overrides, context):
+    merged = {k: (dict(v) if isinstance(v, dict) else v) for k, v in base.items()}
+    for table, values in overrides.items():
+        if table not in OVERRIDE_TABLES or not isinstance(values, dict):
+            raise CaseError(f"{context}.{table}: allowed: tables "
+                            f"{', '.join(sorted(OVERRIDE_TABLES))}")
+        merged.setdefault(table, {}).update(values)
+    return merged
+
+
+def _case_table(reference, folder, context):
+    path = Path(reference)
+    if not path.is_absolute():
+        path = folder / path
+    if not path.exists():
+        path = shipped_case_path(str(reference))
+        if not path.exists():
+            raise CaseError(f"{context} = {reference!r}: no such case file (relative to the "
+                            f"campaign file) or shipped case")
+    return tomllib.loads(path.read_text())
+
+
+def _label(value):
+    return f"{value:g}".replace(".", "p").replace("-", "m")
+
+
+def _group_cases(group, folder, index):
+    context = f"group[{index}]"
+    _check_keys(group, GROUP_KEYS, context)
+    name = group.get("name")
+    if not isinstance(name, str) or not name.replace("_", "").replace("-", "").isalnum():
+        raise CaseError(f"{context}.name = {name!r}: allowed: letters, digits, - and _")
+    context = f"group '{name}'"
+    if "case" not in group:
+        raise CaseError(f"{context}.case: missing; a shipped case name or a case file path")
+    table = _merge(_case_table(group["case"], folder, f"{context}.case"),
+                   group.get("overrides", {}), f"{context}.overrides")
+    try:
+        base = case_from_dict(table)
+    except CaseError as err:
+        raise CaseError(f"{context} (case {group['case']!r} with its overrides): {err}") from err
+    if getattr(base.scene, "obstacle_position", None) is None:
+        raise CaseError(f"{context}.case = {group['case']!r}: not a flume case; a campaign runs "
+                        f"flume pairs")
+    slopes = _numbers(group.get("slopes_deg", [base.scene.slope_deg]), f"{context}.slopes_deg",
+                      *SLOPE_RANGE_DEG)
+    members = _whole(group.get("seeds", 1), f"{context}.seeds", 1, MAX_SEEDS)
+    if members > 1 and base.solver != "dem":
+        raise CaseError(f"{context}.seeds = {members}: allowed: 1 for an SPH (mud) group; "
+                        f"ensembles of seeds are for grains")
+    obstacle = group.get("obstacle_height_m")
+    if obstacle is not None:
+        _numbers([obstacle], f"{context}.obstacle_height_m", 1e-6, 10.0)
+    factors = group.get("material_factors", {})
+    if not isinstance(factors, dict):
+        raise CaseError(f"{context}.material_factors: allowed: a table of key = [factors]")
+    material_keys = set(table["material"]) - {"kind"}
+    for key, values in factors.items():
+        if key not in material_keys:
+            raise CaseError(f"{context}.material_factors.{key}: not a parameter of this "
+                            f"material; allowed: {', '.join(sorted(material_keys))}")
+        _numbers(values, f"{context}.material_factors.{key}", *FACTOR_RANGE)
+    factor_slopes = _numbers(group.get("material_factor_slopes_deg", slopes),
+                             f"{context}.material_factor_slopes_deg", *SLOPE_RANGE_DEG)
+    seeds = primes_from(base.dem.seed, members) if base.solver == "dem" else [None]
+
+    def build(slope, seed, member, factor):
+        variant = _merge(table, {"scene": {"slope_deg": slope}}, context)
+        label = f"{name}_{_label(slope)}deg"
+        if factor is not None:
+            key, value = factor
+            variant["material"][key] = table["material"][key] * value
+            label += f"_{key}_x{_label(value)}"
+        if seed is not None and members > 1:
+            variant["dem"] = {**variant.get("dem", {}), "seed": seed}
+            label += f"_seed{member}"
+        variant["name"] = label
+        try:
+            case = case_from_dict(variant)
+        except CaseError as err:
+            raise CaseError(f"{context}, case {label}: {err}") from err
+        return CampaignCase(label, name, case, obstacle,
+                            member if members > 1 else None, factor)
+
+    out = []
+    for slope in slopes:
+        for member, seed in enumerate(seeds, start=1):
+            out.append(build(slope, seed, member, None))
+            if slope in factor_slopes:
+                for key, values in factors.items():
+                    for value in values:
+                        if value != 1.0:
+                            out.append(build(slope, seed, member, (key, float(value))))
+    return out
+
+
+def campaign_from_dict(data, folder=Path(".")):
+    """Build a checked Campaign from a parsed campaign file."""
+    _check_keys(data, TOP_KEYS, "campaign")
+    name = data.get("name")
+    if not isinstance(name, str) or not name:
+        raise CaseError(f"campaign.name = {name!r}: allowed: a non-empty text")
+    execution = data.get("execution", {})
+    _check_keys(execution, EXECUTION_KEYS, "execution")
+    workers = _whole(execution.get("workers", 1), "execution.workers", 1, 10_000)
+    threads = _whole(execution.get("threads_per_case", 1), "execution.threads_per_case", 1, 1024)
+    groups = data.get("group")
+    if not isinstance(groups, list) or not groups:
+        raise CaseError("group: missing; a campaign needs at least one [[group]]")
+    cases = [c for i, g in enumerate(groups) for c in _group_cases(g, Path(folder), i)]
+    ids = [c.case_id for c in cases]
+    repeated = sorted({i for i in ids if ids.count(i) > 1})
+    if repeated:
+        raise CaseError(f"campaign: case ids repeated: {', '.join(repeated)}; give the groups "
+                        f"different names or slopes")
+    return Campaign(name, str(data.get("description", "")), workers, threads, tuple(cases))
+
+
+def shipped_campaign_path(name):
+    filename = name if name.endswith(".toml") else name + ".toml"
+    return Path(str(resources.files("cases") / "campaigns" / filename))
+
+
+def load_campaign(path_or_name):
+    """Load a campaign from a file path or a shipped campaign name (`quick`, `study`)."""
+    path = Path(path_or_name)
+    if not path.exists():
+        path = shipped_campaign_path(str(path_or_name))
+        if not path.exists():
+            raise CaseError(f"campaign {str(path_or_name)!r}: no such file or shipped campaign")
+    try:
+        data = tomllib.loads(path.read_text())
+    except tomllib.TOMLDecodeError as err:
+        raise CaseError(f"campaign {path}: not valid TOML: {err}") from err
+    campaign = campaign_from_dict(data, path.parent)
+    return Campaign(campaign.name, campaign.description, campaign.workers,
+                    campaign.threads_per_case, campaign.cases, str(path))
+
+
+__all__ = ["Campaign", "CampaignCase", "campaign_from_dict", "load_campaign", "primes_from"]

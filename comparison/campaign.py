@@ -1,0 +1,253 @@
+"""Campaigns on Dask: every pair of a campaign file, each in its own folder.
+
+Layout of a campaign folder:
+    campaign.toml          the campaign file as given
+    cases/<case_id>/       the pair (undisturbed/, obstacle/, summary.json)
+    cases/<case_id>/failure.json   why a case failed, and where
+    table.csv              one tidy row per case (comparison.tidy), rewritten
+                           atomically after every case
+
+A case whose folder holds summary.json is finished and is skipped (unless the campaign
+file now defines that case differently: the old folder is then kept aside as
+<case_id>.superseded-N and the case runs again); a failed case
+is recorded and skipped unless retry_failed; a killed campaign resumes where it
+stopped (SPH runs from their checkpoints, finished runs of a pair are kept).
+Cases run on a dask.distributed cluster: a local one of `workers` processes by
+default, or the scheduler at `scheduler_address`, unchanged.
+"""
+import json
+import math
+import shutil
+import time
+import traceback
+from dataclasses import dataclass
+from pathlib import Path
+
+from cases.results import atomic_write_json, atomic_write_text
+
+from .tidy import campaign_table, case_row
+
+# Nominal rates when nothing of this campaign has run yet (measured on the 2-core
+# development machine, see README): SPH particle-steps per second per thread
+# (`flume bench flume`, 2.31e6 on 2 threads), LIGGGHTS atom-steps per second per
+# rank (shared/docs/liggghts.md: 1.3e7 on 2 ranks).
+SPH_PARTICLE_STEPS_PER_S_PER_THREAD = 1.15e6
+DEM_ATOM_STEPS_PER_S_PER_RANK = 6.5e6
+
+
+@dataclass(frozen=True)
+class CaseOutcome:
+    case_id: str
+    status: str  # finished | failed | skipped
+    wall_time_s: float
+    message: str = ""
+
+
+def case_folder(out, case_id):
+    return Path(out) / "cases" / case_id
+
+
+def _definition(entry):
+    """The text that identifies what a case folder was run for."""
+    return (f"# obstacle_height_m = {entry.obstacle_height!r}\n" + entry.case.to_toml())
+
+
+def case_state(out, entry):
+    """'finished', 'failed', 'changed' (the folder holds a run of a different definition
+    of this case id: the campaign file was edited) or 'pending'."""
+    folder = case_folder(out, entry.case_id)
+    definition = folder / "campaign_case.toml"
+    if definition.exists() and definition.read_text() != _definition(entry):
+        return "changed"
+    if (folder / "summary.json").exists():
+        return "finished"
+    if (folder / "failure.json").exists():
+        return "failed"
+    return "pending"
+
+
+def _meta(entry):
+    return {"case_id": entry.case_id, "group": entry.group,
+            "ensemble_member": entry.ensemble_member,
+            "material_factor_key": entry.material_factor[0] if entry.material_factor else None,
+            "material_factor": entry.material_factor[1] if entry.material_factor else None}
+
+
+def run_campaign_case(entry, out, threads=1, progress=False):
+    """Run one campaign case (a pair) into its folder; never raises: a failure is written
+    to failure.json and returned. Runs on a Dask worker or in process."""
+    from .pair import run_pair
+    from .solvers import make_solver
+
+    folder = case_folder(out, entry.case_id)
+    folder.mkdir(parents=True, exist_ok=True)
+    atomic_write_text(folder / "campaign_case.toml", _definition(entry))
+    started = time.time()
+    failure = folder / "failure.json"
+    if failure.exists():
+        failure.unlink()
+    try:
+        solver = make_solver(entry.case, threads=threads, ranks=threads, progress=progress,
+                             resume=True, skip_finished=True)
+        run_pair(entry.case, folder, solver, obstacle_height=entry.obstacle_height)
+    except Exception as err:  # a case failure must never stop the campaign
+        where = "obstacle" if (folder / "obstacle").exists() else "undisturbed"
+        atomic_write_json(failure, {
+            "case_id": entry.case_id, "error": f"{type(err).__name__}: {err}",
+            "run": where, "folder": str(folder / where),
+            "traceback": traceback.format_exc(), "wall_time_s": time.time() - started})
+        return CaseOutcome(entry.case_id, "failed", time.time() - started,
+                           f"{type(err).__name__}: {err}")
+    return CaseOutcome(entry.case_id, "finished", time.time() - started)
+
+
+def write_table(campaign, out):
+    """Rewrite table.csv from every case folder; returns the DataFrame."""
+    rows = []
+    for entry in campaign.cases:
+        state = case_state(out, entry)
+        meta = {**_meta(entry), "status": state}
+        if state == "failed":
+            meta["failure"] = json.loads(
+                (case_folder(out, entry.case_id) / "failure.json").read_text())["error"]
+        rows.append(case_row(case_folder(out, entry.case_id), meta))
+    frame = campaign_table(rows)
+    atomic_write_text(Path(out) / "table.csv", frame.to_csv(index=False))
+    return frame
+
+
+def estimate_case(entry, rates):
+    """(particles or atoms, steps, seconds) expected for one pair (two runs unless the
+    obstacle height is given)."""
+    case = entry.case
+    runs = 1 if entry.obstacle_height is not None else 2
+    if case.solver == "sph":
+        from .bench_flume import estimate_full_run
+        particles, steps, _ = estimate_full_run(case, 1.0, case.run.end_time)
+        seconds = particles * steps / rates["sph"]
+    else:
+        from dem_bridge.contact import time_step
+        from dem_bridge.geometry import fill_grain_count
+        scene = case.scene
+        bed = (scene.bed_end - scene.gate_x_downstream) / case.material.mean_diameter \
+            * case.dem.slab_width / case.material.mean_diameter
+        particles = fill_grain_count(case) + bed
+        steps = case.run.end_time / time_step(case.material, case.dem)
+        seconds = particles * steps / rates["dem"]
+    return particles, steps, runs * seconds
+
+
+def measured_rates(campaign, out, threads):
+    """Per-case rates: the median measured in this campaign's finished runs, else the
+    nominal ones scaled by threads (ranks) per case."""
+    rates = {"sph": SPH_PARTICLE_STEPS_PER_S_PER_THREAD * threads,
+             "dem": DEM_ATOM_STEPS_PER_S_PER_RANK * threads, "source": "nominal"}
+    seen = {"sph": [], "dem": []}
+    for entry in campaign.cases:
+        for run in ("undisturbed", "obstacle"):
+            path = case_folder(out, entry.case_id) / run / "run.json"
+            if path.exists():
+                record = json.loads(path.read_text())
+                rate = record.get("particle_steps_per_s")
+                if rate and math.isfinite(rate) and rate > 0:
+                    seen[record.get("solver", "sph")].append(rate)
+    for solver, values in seen.items():
+        if values:
+            rates[solver] = sorted(values)[len(values) // 2]
+            rates["source"] = "measured in this campaign"
+    return rates
+
+
+def estimate(campaign, out, workers=None, threads=None):
+    """Expected cost of the campaign's pending cases: a list of per-case dicts and the
+    total (serial sum, and wall time on `workers` parallel workers)."""
+    workers = workers or campaign.workers
+    threads = threads or campaign.threads_per_case
+    rates = measured_rates(campaign, out, threads)
+    rows = []
+    for entry in campaign.cases:
+        particles, steps, seconds = estimate_case(entry, rates)
+        state = case_state(out, entry)
+        rows.append({"case_id": entry.case_id, "state": state, "particles": particles,
+                     "steps": steps, "seconds": seconds if state != "finished" else 0.0})
+    pending = sorted((r["seconds"] for r in rows if r["state"] != "finished"), reverse=True)
+    lanes = [0.0] * max(1, workers)
+    for seconds in pending:  # longest first onto the least-loaded worker
+        lanes[lanes.index(min(lanes))] += seconds
+    return {"cases": rows, "pending": len(pending), "serial_s": sum(pending),
+            "wall_s": max(lanes), "workers": workers, "threads_per_case": threads,
+            "rates": rates}
+
+
+def _client(workers, threads, scheduler_address):
+    from dask.distributed import Client, LocalCluster
+
+    if scheduler_address:
+        return Client(scheduler_address), None
+    cluster = LocalCluster(n_workers=workers, threads_per_worker=1, processes=True,
+                           dashboard_address=None,
+                           worker_dashboard_address=None, silence_logs=40)
+    return Client(cluster), cluster
+
+
+def run_campaign(campaign, out, workers=None, threads=None, scheduler_address=None,
+                 retry_failed=False, progress=True, report=print):
+    """Run the campaign's unfinished cases into `out`; returns (outcomes, table).
+
+    workers: processes of the local cluster (None: the campaign's); threads: numba
+    threads or MPI ranks per case; scheduler_address: run on that dask.distributed
+    scheduler instead; retry_failed: run failed cases again."""
+    from tqdm import tqdm
+
+    out = Path(out)
+    out.mkdir(parents=True, exist_ok=True)
+    if campaign.source:
+        shutil.copyfile(campaign.source, out / "campaign.toml.part")
+        (out / "campaign.toml.part").replace(out / "campaign.toml")
+    workers = workers or campaign.workers
+    threads = threads or campaign.threads_per_case
+    todo, outcomes = [], []
+    for entry in campaign.cases:
+        state = case_state(out, entry)
+        if state == "changed":  # keep the old runs: nothing is lost
+            folder = case_folder(out, entry.case_id)
+            kept = next(folder.with_name(f"{folder.name}.superseded-{n}") for n in range(1, 10**6)
+                        if not folder.with_name(f"{folder.name}.superseded-{n}").exists())
+            folder.rename(kept)
+            report(f"{entry.case_id}: its definition changed; the earlier runs moved to {kept}")
+            state = "pending"
+        if state == "finished" or (state == "failed" and not retry_failed):
+            outcomes.append(CaseOutcome(entry.case_id, "skipped", 0.0, state))
+        else:
+            todo.append(entry)
+    skipped = len(outcomes)
+    report(f"campaign {campaign.name}: {len(campaign.cases)} cases, {skipped} already done "
+           f"(finished or failed), {len(todo)} to run on "
+           f"{'scheduler ' + scheduler_address if scheduler_address else f'{workers} workers'}"
+           f" x {threads} thread(s)")
+    if todo:
+        expected = estimate(campaign, out, workers, threads)
+        report(f"expected wall time {expected['wall_s'] / 60:.1f} min "
+               f"({expected['rates']['source']} rates)")
+        client, cluster = _client(min(workers, len(todo)), threads, scheduler_address)
+        try:
+            from dask.distributed import as_completed
+
+            futures = [client.submit(run_campaign_case, entry, str(out.resolve()), threads,
+                                     key=f"case-{campaign.name}-{entry.case_id}", pure=False)
+                       for entry in todo]
+            bar = tqdm(total=len(todo), unit="case", disable=not progress, dynamic_ncols=True)
+            for future in as_completed(futures):
+                outcome = future.result()
+                outcomes.append(outcome)
+                bar.update(1)
+                bar.write(f"{outcome.case_id}: {outcome.status} in {outcome.wall_time_s:.0f} s"
+                          + (f" ({outcome.message})" if outcome.message else ""))
+                write_table(campaign, out)
+            bar.close()
+        finally:
+            client.close()
+            if cluster is not None:
+                cluster.close()
+    table = write_table(campaign, out)
+    return outcomes, table

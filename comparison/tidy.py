@@ -1,0 +1,189 @@
+"""One tidy row per campaign run: the pair's summary plus the comparison quantities
+(reference pressures, their ratios, dead-zone model, Reynolds and inertial numbers),
+all computed here from the summary with the pure formulas, for either material.
+
+The report reads these rows and recomputes nothing.
+"""
+import json
+import math
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+
+from cases import load_case
+
+from .formulas import (
+    dead_zone_gravity_pressure_ratio,
+    dead_zone_variants,
+    earth_pressure_coefficient,
+    friction_mu_of_i,
+    granular_dead_zone_length,
+    inertial_number_from_froude,
+    reynolds_grain,
+)
+from .formulas.pressures import (
+    BAGNOLD_BETA,
+    gravity_pressure,
+    kinetic_pressure,
+    velocity_profile_coefficient_mud,
+)
+
+# physics.md section 2: the source's mu(I) of its 2D disks, used for grains only when
+# the material carries no calibrated fit of its own (the row says which was used)
+SOURCE_FRICTION = {"theta_min_deg": 14.0, "theta_max_deg": 24.0, "inertial_number_0": 0.3}
+# random close packing of a flowing 3D assembly when a run recorded no volume fraction
+DEFAULT_VOLUME_FRACTION = 0.6
+SENSORS = ("global", "foot", "centre", "top")
+SUMMARY_COLUMNS = (
+    "flow_thickness_m", "depth_averaged_velocity_m_s", "front_velocity_m_s", "arrival_time_s",
+    "froude_front", "froude_depth_averaged", "reynolds", "obstacle_height_m",
+    "obstacle_to_flow_ratio", "p_peak_pa", "p_peak_time_s", "p_plateau_pa", "impact_time_s",
+    "max_force_per_width_n_m", "centre_of_pressure_m", "max_overturning_moment_n",
+    "impact_impulse_n_s_m", "dead_zone_length_m", "dead_zone_angle_deg", "regime",
+    "flow_criterion", "volume_fraction", "inertial_number", "effective_friction",
+    "particles", "steps", "particle_steps_per_s")
+
+
+def grain_friction(material):
+    """(theta_min [deg], theta_max [deg], I0 [-], source) of a grain material: its
+    calibrated mu(I) fit when it carries one, else the source study's 2D values."""
+    fit = [getattr(material, name, None) for name in
+           ("mu_i_theta_min_deg", "mu_i_theta_max_deg", "mu_i_inertial_number_0")]
+    if all(v is not None for v in fit):
+        return (*map(float, fit), "calibrated")
+    return (SOURCE_FRICTION["theta_min_deg"], SOURCE_FRICTION["theta_max_deg"],
+            SOURCE_FRICTION["inertial_number_0"], "source 2D disks (physics.md section 2)")
+
+
+def _finite(value):
+    return isinstance(value, (int, float)) and not isinstance(value, bool) \
+        and math.isfinite(value)
+
+
+def comparison_quantities(summary, case):
+    """Reference pressures P_kin, P_g [Pa] (physics.md section 6, with the 1/2 of the
+    erratum), the ratios of P_max and P_plateau to them, the dead-zone model (source
+    variant, with and without the undisturbed hydrostatic part), beta, k, and for grains
+    Re = Fr^2 / mu(I) and I; NaN where the flow gave no thickness or velocity."""
+    material, scene = case.material, case.scene
+    slope = math.radians(scene.slope_deg)
+    h = summary.get("flow_thickness_m", float("nan"))
+    u = summary.get("depth_averaged_velocity_m_s", float("nan"))
+    froude = summary.get("froude_depth_averaged", float("nan"))
+    obstacle = summary.get("obstacle_height_m")
+    out = {"velocity_profile_coefficient": float("nan"), "earth_pressure_coefficient":
+           float("nan"), "bulk_density_kg_m3": float("nan"), "p_kin_pa": float("nan"),
+           "p_g_pa": float("nan")}
+    if case.solver == "sph":
+        density, k, bed_friction, bed_yield = material.density, 1.0, 0.0, material.yield_stress
+        out["friction_source"] = ""
+        beta = float("nan")
+        if _finite(h) and h > 0:
+            try:
+                beta = velocity_profile_coefficient_mud(slope, h, density, material.yield_stress,
+                                                        material.consistency, material.flow_index)
+            except ValueError:  # thinner than the yield thickness: no flowing profile
+                pass
+    else:
+        theta_min, theta_max, i0, source = grain_friction(material)
+        phi = summary.get("volume_fraction")
+        phi = float(phi) if _finite(phi) and 0 < phi <= 1 else DEFAULT_VOLUME_FRACTION
+        density = phi * material.particle_density
+        k, beta = float(earth_pressure_coefficient(theta_min)), BAGNOLD_BETA
+        bed_friction, bed_yield = math.tan(math.radians(theta_min)), 0.0
+        out["friction_source"] = source
+        if _finite(froude) and _finite(h) and h > 0:
+            inertial = summary.get("inertial_number")
+            if not _finite(inertial):
+                inertial = float(inertial_number_from_froude(froude, material.mean_diameter, h))
+            mu = float(friction_mu_of_i(inertial, theta_min, theta_max, i0))
+            out["inertial_number_used"] = inertial
+            out["friction_mu_of_i"] = mu
+            out["reynolds"] = float(reynolds_grain(froude, mu))
+        if _finite(obstacle) and scene.slope_deg > theta_min:
+            out["granular_dead_zone_length_m"] = float(
+                granular_dead_zone_length(obstacle, slope, theta_min))
+    out.update(velocity_profile_coefficient=beta, earth_pressure_coefficient=k,
+               bulk_density_kg_m3=density)
+    if not (_finite(h) and h > 0 and _finite(u)):
+        return out
+    if _finite(beta):
+        out["p_kin_pa"] = float(kinetic_pressure(density, u, h, beta))
+    out["p_g_pa"] = float(gravity_pressure(density, h, slope, k))
+    p_max = (summary.get("p_max_pa") or {}).get("global")
+    for name, value in (("p_max", p_max), ("p_plateau", summary.get("p_plateau_pa")),
+                        ("p_peak", summary.get("p_peak_pa"))):
+        if _finite(value):
+            out[f"{name}_over_p_kin"] = value / out["p_kin_pa"] if _finite(out["p_kin_pa"]) \
+                else float("nan")
+            out[f"{name}_over_p_g"] = value / out["p_g_pa"]
+    length = summary.get("dead_zone_length_m")
+    if _finite(obstacle) and obstacle > 0:
+        out["obstacle_over_flow_thickness"] = obstacle / h
+        if _finite(length):
+            out["dead_zone_length_over_obstacle_height"] = length / obstacle
+            source = dead_zone_variants(k, bed_friction, bed_yield)[0]
+            ratio = float(dead_zone_gravity_pressure_ratio(
+                density, obstacle, h, length, slope, earth_pressure_coefficient=k,
+                **source.kwargs()))
+            out["dead_zone_model_p_over_p_g"] = ratio
+            out["dead_zone_model_with_hydrostatic_p_over_p_g"] = float(
+                dead_zone_gravity_pressure_ratio(density, obstacle, h, length, slope,
+                                                 earth_pressure_coefficient=k,
+                                                 include_undisturbed=True, **source.kwargs()))
+            out["dead_zone_model_variant"] = source.name
+    return out
+
+
+def _run_facts(folder):
+    facts = {}
+    for run in ("undisturbed", "obstacle"):
+        path = Path(folder) / run / "run.json"
+        if path.exists():
+            record = json.loads(path.read_text())
+            facts[f"{run}_wall_time_s"] = record.get("wall_time_s")
+            facts.setdefault("sound_speed_m_s", record.get("sound_speed_m_s"))
+            facts.setdefault("viscosity_max_pa_s", record.get("viscosity_max_pa_s"))
+    walls = [v for k, v in facts.items() if k.endswith("_wall_time_s") and _finite(v)]
+    facts["pair_wall_time_s"] = float(sum(walls)) if walls else float("nan")
+    return facts
+
+
+def case_row(folder, meta):
+    """The tidy row of one campaign case folder; meta: case_id, group, ensemble_member,
+    material_factor_key, material_factor, status (and failure text when failed)."""
+    folder = Path(folder)
+    row = dict(meta)
+    summary_path = folder / "summary.json"
+    case_path = folder / "obstacle" / "case.toml"
+    if not summary_path.exists() or not case_path.exists():
+        return row
+    summary = json.loads(summary_path.read_text())
+    case = load_case(case_path)
+    row.update({"material": summary.get("material"), "solver": summary.get("solver"),
+                "slope_deg": summary.get("slope_deg"),
+                "resolution_m": summary.get("particle_spacing_m",
+                                            summary.get("grain_diameter_m")),
+                "run_status": summary.get("status")})
+    for key in SUMMARY_COLUMNS:
+        if key in summary:
+            row[key] = summary[key]
+    for name in SENSORS:
+        row[f"p_max_{name}_pa"] = (summary.get("p_max_pa") or {}).get(name, float("nan"))
+    row.update(comparison_quantities(summary, case))
+    row.update(_run_facts(folder))
+    if case.solver == "dem":
+        row["seed"] = case.dem.seed
+    return row
+
+
+def campaign_table(rows):
+    """DataFrame of rows, the identifying columns first, sorted by group and slope."""
+    frame = pd.DataFrame(rows)
+    first = [c for c in ("case_id", "group", "material", "slope_deg", "ensemble_member",
+                         "material_factor_key", "material_factor", "status") if c in frame]
+    frame = frame[first + [c for c in frame.columns if c not in first]]
+    if "slope_deg" in frame:
+        frame = frame.sort_values(["group", "slope_deg", "case_id"], na_position="last")
+    return frame.replace({None: np.nan}).reset_index(drop=True)

@@ -1,0 +1,69 @@
+"""Campaign files: expansion into concrete cases, overrides, and refusals before any run."""
+import pytest
+
+from cases import CaseError
+from cases.campaign import campaign_from_dict, is_prime, load_campaign, primes_from
+
+pytestmark = pytest.mark.unit
+
+
+def _mud_group(**extra):
+    return {"name": "mud", "case": "mud_flume", "slopes_deg": [6.0, 12.0],
+            "overrides": {"sph": {"particle_spacing_m": 0.005}}, **extra}
+
+
+def test_slopes_factors_and_overrides_expand_one_case_each():
+    campaign = campaign_from_dict({"name": "c", "group": [_mud_group(
+        material_factors={"yield_stress_pa": [0.8, 1.0, 1.2]},
+        material_factor_slopes_deg=[12.0])]})
+    ids = [c.case_id for c in campaign.cases]
+    # factor 1.0 is the base case itself; factors only at the slope asked
+    assert ids == ["mud_6deg", "mud_12deg", "mud_12deg_yield_stress_pa_x0p8",
+                   "mud_12deg_yield_stress_pa_x1p2"]
+    by_id = {c.case_id: c for c in campaign.cases}
+    assert by_id["mud_6deg"].case.scene.slope_deg == 6.0
+    assert by_id["mud_6deg"].case.sph.particle_spacing == 0.005
+    base = by_id["mud_12deg"].case.material.yield_stress
+    assert by_id["mud_12deg_yield_stress_pa_x1p2"].case.material.yield_stress == \
+        pytest.approx(1.2 * base, rel=1e-12)
+    assert by_id["mud_12deg_yield_stress_pa_x0p8"].material_factor == ("yield_stress_pa", 0.8)
+
+
+def test_grain_seeds_are_distinct_primes_above_the_case_seed():
+    campaign = campaign_from_dict({"name": "c", "group": [
+        {"name": "grain", "case": "grain_flume", "slopes_deg": [24.0], "seeds": 3}]})
+    seeds = [c.case.dem.seed for c in campaign.cases]
+    assert [c.ensemble_member for c in campaign.cases] == [1, 2, 3]
+    assert len(set(seeds)) == 3 and all(is_prime(s) and s > 10000 for s in seeds)
+    assert seeds == primes_from(seeds[0], 3)
+
+
+@pytest.mark.parametrize("group, message", [
+    (_mud_group(slopes_deg=[75.0]), "slopes_deg: value 75.0 out of range"),
+    (_mud_group(seeds=2), "seeds = 2: allowed: 1 for an SPH"),
+    (_mud_group(material_factors={"friction": [0.9]}), "material_factors.friction: not a "
+     "parameter"),
+    (_mud_group(material_factors={"yield_stress_pa": [0.0]}), "out of range"),
+    (_mud_group(overrides={"sph": {"particle_spacing_m": -1.0}}), "particle_spacing_m = -1.0"),
+    (_mud_group(overrides={"scene": {"colour": 1}}), "colour"),
+    (_mud_group(wibble=1), "unknown key(s) wibble"),
+    ({"name": "x", "case": "no_such_case"}, "no such case file"),
+    ({"name": "x", "case": "film_hb"}, "not a flume case"),
+])
+def test_bad_campaign_fields_are_refused_naming_them(group, message):
+    with pytest.raises(CaseError, match=None) as err:
+        campaign_from_dict({"name": "c", "group": [group]})
+    assert message in str(err.value)
+
+
+def test_repeated_case_ids_are_refused():
+    with pytest.raises(CaseError, match="repeated"):
+        campaign_from_dict({"name": "c", "group": [_mud_group(), _mud_group()]})
+
+
+@pytest.mark.parametrize("name", ["quick", "study"])
+def test_shipped_campaigns_load(name):
+    campaign = load_campaign(name)
+    materials = {c.case.solver for c in campaign.cases}
+    assert materials == {"sph", "dem"}
+    assert len(campaign.cases) >= 6

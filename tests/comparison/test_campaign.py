@@ -1,0 +1,131 @@
+"""Campaigns end to end on Dask: a tiny two-case campaign killed after its first case and
+resumed without re-running it; a failing case recorded without stopping the others."""
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+
+import pandas as pd
+import pytest
+
+from cases.campaign import load_campaign
+from comparison.campaign import case_state, estimate, run_campaign
+
+pytestmark = pytest.mark.e2e
+
+# Two mud cases with a fixed obstacle (no undisturbed run), 5 mm, a 0.2 m reservoir
+# and the wall 0.25 m past the gate: seconds each once numba has compiled.
+TINY = """
+name = "tiny"
+[execution]
+workers = 1
+[[group]]
+name = "mud"
+case = "mud_flume"
+slopes_deg = [10.0, 14.0]
+obstacle_height_m = 0.02
+[group.overrides.sph]
+particle_spacing_m = 0.005
+[group.overrides.scene]
+reservoir_length_m = 0.2
+obstacle_position_m = 0.45
+bed_length_after_obstacle_m = 0.05
+[group.overrides.run]
+end_time_s = 0.45
+sample_interval_s = 0.002
+snapshot_interval_s = 0.0
+"""
+
+# An undisturbed run stopped before its front reaches the obstacle position has no
+# flow thickness: the pair fails, as a user's too-short run would.
+FAILING = """
+[[group]]
+name = "short"
+case = "mud_flume"
+slopes_deg = [12.0]
+[group.overrides.sph]
+particle_spacing_m = 0.005
+[group.overrides.scene]
+reservoir_length_m = 0.2
+obstacle_position_m = 0.45
+[group.overrides.run]
+end_time_s = 0.02
+snapshot_interval_s = 0.0
+"""
+
+
+def _write(tmp_path, text, name="tiny.toml"):
+    path = tmp_path / name
+    path.write_text(text)
+    return path
+
+
+def test_killed_campaign_resumes_without_rerunning_the_finished_case(tmp_path):
+    path = _write(tmp_path, TINY)
+    out = tmp_path / "out"
+    campaign = load_campaign(path)
+    first, second = campaign.cases
+    process = subprocess.Popen([sys.executable, "-m", "comparison.cli", "campaign", str(path),
+                                "--out", str(out), "--quiet"], start_new_session=True,
+                               stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
+    deadline = time.time() + 600
+    finished = []
+    while time.time() < deadline and process.poll() is None:
+        finished = [e for e in campaign.cases if case_state(out, e) == "finished"]
+        if finished:
+            break
+        time.sleep(0.2)
+    assert finished, "no case finished within 10 minutes"
+    os.killpg(process.pid, signal.SIGKILL)  # the campaign and its Dask workers
+    process.wait()
+    done = finished[0]
+    summary = out / "cases" / done.case_id / "summary.json"
+    stamp = summary.stat().st_mtime_ns
+    others = [e for e in campaign.cases if e is not done]
+    if all(case_state(out, e) == "finished" for e in others):
+        pytest.skip("both cases finished before the kill landed: nothing was interrupted")
+
+    outcomes, table = run_campaign(campaign, out, progress=False, report=lambda *_: None)
+    statuses = {o.case_id: o.status for o in outcomes}
+    assert statuses[done.case_id] == "skipped"
+    assert all(statuses[e.case_id] == "finished" for e in others)
+    assert summary.stat().st_mtime_ns == stamp  # the finished case was not touched
+    assert list(table["status"]) == ["finished", "finished"]
+    assert (table["p_max_global_pa"] > 0).all()
+    on_disk = pd.read_csv(out / "table.csv")
+    assert set(on_disk["case_id"]) == {first.case_id, second.case_id}
+    # the estimate now uses the rates this campaign measured, and nothing is pending
+    cost = estimate(campaign, out)
+    assert cost["pending"] == 0 and cost["rates"]["source"] == "measured in this campaign"
+
+
+def test_failing_case_is_recorded_and_the_others_run(tmp_path):
+    """Also runs on an existing scheduler (as a cluster would be given), not a local one."""
+    from dask.distributed import LocalCluster
+
+    path = _write(tmp_path, TINY.replace("[10.0, 14.0]", "[12.0]") + FAILING)
+    out = tmp_path / "out"
+    campaign = load_campaign(path)
+    with LocalCluster(n_workers=1, threads_per_worker=1, processes=True,
+                      dashboard_address=None) as cluster:
+        outcomes, table = run_campaign(campaign, out, progress=False, report=lambda *_: None,
+                                       scheduler_address=cluster.scheduler_address)
+    statuses = {o.case_id: o.status for o in outcomes}
+    assert statuses == {"mud_12deg": "finished", "short_12deg": "failed"}
+    failure = json.loads((out / "cases" / "short_12deg" / "failure.json").read_text())
+    assert "no quasi-steady flow thickness" in failure["error"]
+    assert failure["run"] == "undisturbed"
+    row = table.set_index("case_id").loc["short_12deg"]
+    assert row["status"] == "failed" and "run longer" in row["failure"]
+    # a second call skips both: the failed one unless asked to retry
+    again, _ = run_campaign(campaign, out, progress=False, report=lambda *_: None)
+    assert {o.status for o in again} == {"skipped"}
+    # an edited definition of the same case id runs again; the earlier folder is kept
+    edited = load_campaign(_write(tmp_path, TINY.replace("[10.0, 14.0]", "[12.0]")
+                                  + FAILING.replace("0.02", "0.03"), "edited.toml"))
+    third, _ = run_campaign(edited, out, progress=False, report=lambda *_: None)
+    assert {o.case_id: o.status for o in third} == {"mud_12deg": "skipped",
+                                                    "short_12deg": "failed"}
+    assert (out / "cases" / "short_12deg.superseded-1" / "failure.json").exists()
