@@ -15,8 +15,7 @@ relative changes of material parameters:
     name = "mud"
     case = "mud_flume"       # shipped case name, or a path relative to this file
     slopes_deg = [6.0, 12.0]
-    seeds = 1                # ensemble members per slope (grains; seed k = k-th prime
-                             # >= the case's dem.seed)
+    seeds = 1                # ensemble members per slope (grains; cases.seeds)
     obstacle_height_m = 0.03 # optional: a fixed obstacle, no undisturbed run
     [group.overrides.sph]    # any case-file table: merged key by key, then checked
     particle_spacing_m = 0.005
@@ -25,7 +24,6 @@ relative changes of material parameters:
 
 Every error names the campaign key, the value and what is allowed, before any run.
 """
-import math
 import tomllib
 from dataclasses import dataclass, field
 from importlib import resources
@@ -33,6 +31,7 @@ from pathlib import Path
 
 from .case import case_from_dict, shipped_case_path
 from .fields import CaseError
+from .seeds import ensemble_seeds
 
 GROUP_KEYS = {"name", "case", "slopes_deg", "seeds", "obstacle_height_m", "overrides",
               "material_factors", "material_factor_slopes_deg"}
@@ -55,6 +54,10 @@ class CampaignCase:
     obstacle_height: float | None = None
     ensemble_member: int | None = None
     material_factor: tuple | None = None  # (case-file key, factor)
+    # SPH wall-sensor thicknesses L_c in particle spacings (empty: the run's default,
+    # cases.flume_sensors.DEFAULT_SENSOR_THICKNESS_SPACINGS); set by studies that
+    # measure P_max at several L_c (comparison.studies.convergence)
+    sensor_thickness_spacings: tuple = ()
 
 
 @dataclass(frozen=True)
@@ -65,25 +68,6 @@ class Campaign:
     threads_per_case: int
     cases: tuple = field(default_factory=tuple)
     source: str = ""
-
-
-def is_prime(n):
-    """True for a prime n (trial division; seeds are below 2**31)."""
-    if n < 2:
-        return False
-    if n % 2 == 0:
-        return n == 2
-    return all(n % k for k in range(3, math.isqrt(n) + 1, 2))
-
-
-def primes_from(start, count):
-    """The `count` smallest primes >= start (LIGGGHTS seeds must be primes > 10000)."""
-    found, n = [], max(2, int(start))
-    while len(found) < count:
-        if is_prime(n):
-            found.append(n)
-        n += 1
-    return found
 
 
 def _check_keys(table, allowed, context):
@@ -172,7 +156,7 @@ def _group_cases(group, folder, index):
         _numbers(values, f"{context}.material_factors.{key}", *FACTOR_RANGE)
     factor_slopes = _numbers(group.get("material_factor_slopes_deg", slopes),
                              f"{context}.material_factor_slopes_deg", *SLOPE_RANGE_DEG)
-    seeds = primes_from(base.dem.seed, members) if base.solver == "dem" else [None]
+    seeds = ensemble_seeds(base.dem.seed, members) if base.solver == "dem" else [None]
 
     def build(slope, seed, member, factor):
         variant = _merge(table, {"scene": {"slope_deg": slope}}, context)
@@ -247,4 +231,4 @@ def load_campaign(path_or_name):
                     campaign.threads_per_case, campaign.cases, str(path))
 
 
-__all__ = ["Campaign", "CampaignCase", "campaign_from_dict", "load_campaign", "primes_from"]
+__all__ = ["Campaign", "CampaignCase", "campaign_from_dict", "load_campaign"]

@@ -36,6 +36,13 @@ class GrainMaterial:
     +-polydispersity * d [-], particle_density rho_p [kg/m3], normal_stiffness kn
     [N/m], tangential_stiffness kt [N/m], friction mu [-], restitution e [-], and
     the mu(I) law (theta_min, theta_max [deg], I0 [-]) used by the comparison layer.
+    The defaults of the mu(I) law are the source's, for its 2D disks; `flume
+    calibrate` measures this material's in periodic chute flows and stores them
+    here with one standard deviation each (*_sigma, optional; a poorly constrained
+    parameter keeps its large sigma rather than being dropped), together with the
+    fitted Pouliquen stopping thickness h_stop(theta) = L d (tan theta_2 - tan
+    theta) / (tan theta - tan theta_1): h_stop_angle_1_deg, h_stop_angle_2_deg
+    [deg], h_stop_length_diameters L [grain diameters] (optional, with sigmas).
     """
 
     mean_diameter: float = quantity("mean_diameter_m", "m", low=1e-5, high=0.1)
@@ -52,6 +59,26 @@ class GrainMaterial:
                                              default=24.0)
     inertial_number_ref: float = quantity("inertial_number_ref", "", low=1e-4, high=10.0, default=0.3)
     size_classes: int = quantity("size_classes", "count", low=1, high=16, default=3)
+    friction_angle_min_sigma_deg: float | None = quantity(
+        "friction_angle_min_sigma_deg", "deg", low=0.0, high=1e4, optional=True)
+    friction_angle_max_sigma_deg: float | None = quantity(
+        "friction_angle_max_sigma_deg", "deg", low=0.0, high=1e4, optional=True)
+    inertial_number_ref_sigma: float | None = quantity(
+        "inertial_number_ref_sigma", "", low=0.0, high=1e4, optional=True)
+    h_stop_angle_1_deg: float | None = quantity("h_stop_angle_1_deg", "deg", low=0.0, high=80.0,
+                                                optional=True)
+    h_stop_angle_1_sigma_deg: float | None = quantity("h_stop_angle_1_sigma_deg", "deg",
+                                                      low=0.0, high=1e4, optional=True)
+    h_stop_angle_2_deg: float | None = quantity("h_stop_angle_2_deg", "deg", low=0.0, high=89.0,
+                                                optional=True)
+    h_stop_angle_2_sigma_deg: float | None = quantity("h_stop_angle_2_sigma_deg", "deg",
+                                                      low=0.0, high=1e4, optional=True)
+    h_stop_length_diameters: float | None = quantity("h_stop_length_diameters",
+                                                     "grain diameters", low=0.0, high=1e4,
+                                                     low_inclusive=False, optional=True)
+    h_stop_length_sigma_diameters: float | None = quantity("h_stop_length_sigma_diameters",
+                                                           "grain diameters", low=0.0, high=1e6,
+                                                           optional=True)
     kind = "grain"
 
     def __post_init__(self):
@@ -60,3 +87,8 @@ class GrainMaterial:
             raise CaseError(
                 f"material.friction_angle_max_deg = {self.friction_angle_max_deg!r}: must exceed "
                 f"friction_angle_min_deg = {self.friction_angle_min_deg!r}")
+        angles = (self.h_stop_angle_1_deg, self.h_stop_angle_2_deg)
+        if None not in angles and angles[1] <= angles[0]:
+            raise CaseError(
+                f"material.h_stop_angle_2_deg = {angles[1]!r}: must exceed "
+                f"h_stop_angle_1_deg = {angles[0]!r}")

@@ -20,7 +20,11 @@ class SphNumerics:
     viscosity) or "stress" (divergence of tau, physics.md's form);
     wall_repulsion_radius [fraction of delta] and wall_repulsion_strength [fraction
     of c^2] of the last-resort wall repulsion (0: none), which acts only on a
-    particle that has crossed a wall surface.
+    particle that has crossed a wall surface; particle_shifting: "off", "fickian"
+    (sph.shifting: each step the fluid particles move down the concentration
+    gradient by A h |u| dt grad C, tangentially at a free surface) or
+    "fickian-taylor" (the same, and the density corrected to the new position),
+    and its coefficient A [-] (particle_shifting_coefficient).
     """
 
     particle_spacing: float = quantity("particle_spacing_m", "m", low=1e-5, high=1.0)
@@ -48,6 +52,11 @@ class SphNumerics:
                                             default=0.75)
     wall_repulsion_strength: float = quantity("wall_repulsion_strength", "", low=0.0, high=10.0,
                                               default=0.05)
+    particle_shifting: str = quantity("particle_shifting", "",
+                                      choices=("off", "fickian", "fickian-taylor"),
+                                      default="off")
+    particle_shifting_coefficient: float = quantity("particle_shifting_coefficient", "",
+                                                    low=0.0, high=10.0, default=2.0)
 
     def __post_init__(self):
         check_dataclass(self, "sph")

@@ -21,14 +21,15 @@ import numpy as np
 SUMMARY_SCHEMA_VERSION = 1
 
 
-def atomic_write_text(path, text):
-    """Write text to path via a temporary file in the same folder and a rename."""
+def atomic_write_bytes(path, payload):
+    """Write bytes to path via a temporary file in the same folder and a rename, so a
+    reader never sees a half-written file."""
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
     fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
     try:
-        with os.fdopen(fd, "w") as handle:
-            handle.write(text)
+        with os.fdopen(fd, "wb") as handle:
+            handle.write(payload)
         # mkstemp makes the file owner-only; results are meant to be shared
         os.chmod(tmp, 0o666 & ~_umask())
         os.replace(tmp, path)
@@ -36,6 +37,11 @@ def atomic_write_text(path, text):
         if os.path.exists(tmp):
             os.unlink(tmp)
         raise
+
+
+def atomic_write_text(path, text):
+    """atomic_write_bytes of text (UTF-8)."""
+    atomic_write_bytes(path, text.encode())
 
 
 def _umask():

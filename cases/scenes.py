@@ -221,9 +221,15 @@ class Flume:
             pieces.append(Solid("obstacle", "obstacle", obstacle))
         return tuple(pieces)
 
+    def inflow_buffer(self):
+        """The inflow buffer [m]: the channel under the gate wall, from the bed to the gate
+        opening (reservoir_mode = "inflow"; physics.md section 1)."""
+        return Rectangle(self.reservoir_length, self.gate_x_downstream, 0.0, self.gate_opening)
+
     def fluid_blocks(self):
         if self.reservoir_mode == "inflow":
-            return ()
+            # no reservoir particles: the buffer starts full and at rest
+            return (FluidBlock("inflow-buffer", self.inflow_buffer()),)
         return (FluidBlock("reservoir", Rectangle(0.0, self.reservoir_length, 0.0,
                                                   self.reservoir_depth)),)
 

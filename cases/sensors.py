@@ -111,12 +111,21 @@ class ProfileSensor:
 
     Quantities per bin k: u_k_m_s, pressure_k_pa, count_k, with bin centres in
     `bin_centres` [m]. Empty bins give NaN velocity and pressure.
+
+    average_steps N > 1: each sample is the average over the solver's last N time steps
+    up to the sample instant (the run loop calls `accumulate(view)` after each of them,
+    then `sample`): per bin, the sum of u and p over every particle of those steps
+    divided by the summed count; count_k is the mean count per step and `steps` how many
+    steps went in. A solver that only calls `sample` gets the instant (steps = 1).
     """
 
-    def __init__(self, name, box: Rectangle, bins, interval_s, start_s=0.0):
+    def __init__(self, name, box: Rectangle, bins, interval_s, start_s=0.0, average_steps=1):
+        if int(average_steps) < 1:
+            raise ValueError(f"average_steps = {average_steps!r}: allowed: an integer >= 1")
         self.name = name
         self.box = box
         self.bins = int(bins)
+        self.average_steps = int(average_steps)
         self.edges = np.linspace(box.z_min, box.z_max, self.bins + 1)
         self.bin_centres = 0.5 * (self.edges[1:] + self.edges[:-1])
         self.schedule = Schedule(interval_s, start_s)
@@ -125,18 +134,34 @@ class ProfileSensor:
             self.quantities[f"u_{k}_m_s"] = "m/s"
             self.quantities[f"pressure_{k}_pa"] = "Pa"
             self.quantities[f"count_{k}"] = "1"
+        self.quantities["steps"] = "1"
+        self._pending = []
 
     def due(self, time_s):
         return self.schedule.due(time_s)
 
-    def sample(self, view, time_s):
+    def _sums(self, view):
         inside = ((view.x >= self.box.x_min) & (view.x < self.box.x_max)
                   & (view.z >= self.box.z_min) & (view.z < self.box.z_max))
         index = np.clip(((view.z[inside] - self.box.z_min) / (self.box.height / self.bins))
                         .astype(np.int64), 0, self.bins - 1)
-        counts = np.bincount(index, minlength=self.bins)
+        counts = np.bincount(index, minlength=self.bins).astype(float)
         u_sum = np.bincount(index, weights=view.u[inside], minlength=self.bins)
         p_sum = np.bincount(index, weights=view.pressure[inside], minlength=self.bins)
+        return counts, u_sum, p_sum
+
+    def accumulate(self, view):
+        """Add one time step's particles to the running average; keeps the last
+        average_steps - 1 steps (the sample instant itself is the last of the N)."""
+        self._pending.append(self._sums(view))
+        del self._pending[:-max(self.average_steps - 1, 0) or len(self._pending)]
+
+    def sample(self, view, time_s):
+        steps = self._pending + [self._sums(view)]
+        self._pending = []
+        counts = sum(s[0] for s in steps)
+        u_sum = sum(s[1] for s in steps)
+        p_sum = sum(s[2] for s in steps)
         with np.errstate(invalid="ignore", divide="ignore"):
             u_mean = np.where(counts > 0, u_sum / np.maximum(counts, 1), np.nan)
             p_mean = np.where(counts > 0, p_sum / np.maximum(counts, 1), np.nan)
@@ -144,7 +169,8 @@ class ProfileSensor:
         for k in range(self.bins):
             out[f"u_{k}_m_s"] = float(u_mean[k])
             out[f"pressure_{k}_pa"] = float(p_mean[k])
-            out[f"count_{k}"] = int(counts[k])
+            out[f"count_{k}"] = float(counts[k] / len(steps))
+        out["steps"] = len(steps)
         return out
 
 

@@ -7,6 +7,11 @@ the target spacing (1.25 mm, 2 s simulated): particles = the reservoir's plus a
 flowing layer of the study's thickness (25 mm) from the gate to the wall, steps =
 simulated time / the time step that the limits give at the target spacing (the
 acoustic and viscous limits, whichever binds), at the measured per-particle rate.
+Also the obstacle run as the pair now runs it: from the undisturbed run's state with
+the front 0.2 m upstream of the obstacle until the pressure plateau holds,
+`restarted_span_s` of simulated time (0.95 s: measured at 5 mm, 12 deg, restart at
+1.36 s, plateau stop at 2.3 s), and the pair (a 2 s undisturbed run plus that; at 5 mm
+the undisturbed run's thickness rule stopped it at 2.2 s).
 """
 import math
 import tempfile
@@ -17,6 +22,7 @@ from sph.defaults import sound_speed, viscosity_max
 from sph.flume_run import run_flume
 
 FLOW_THICKNESS_M = 0.025
+RESTARTED_SPAN_S = 0.95
 
 
 def estimate_full_run(case, particle_steps_per_s, end_time_s):
@@ -37,7 +43,8 @@ def estimate_full_run(case, particle_steps_per_s, end_time_s):
 
 
 def run_flume_benchmark(window_spacing=0.0025, window_s=0.1, target_spacing=0.00125,
-                        target_end_time_s=2.0, slope_deg=12.0, threads=None):
+                        target_end_time_s=2.0, slope_deg=12.0, threads=None,
+                        restarted_span_s=RESTARTED_SPAN_S):
     base = load_case("mud_flume").with_scene(slope_deg=slope_deg, obstacle_height=0.03)
     window = base.with_sph(particle_spacing=window_spacing).with_run(
         end_time=window_s, sample_interval=0.002, snapshot_interval=0.0)
@@ -48,10 +55,14 @@ def run_flume_benchmark(window_spacing=0.0025, window_s=0.1, target_spacing=0.00
     rate = records.outcome.particle_steps_per_s
     target = base.with_sph(particle_spacing=target_spacing)
     particles, steps, seconds = estimate_full_run(target, rate, target_end_time_s)
+    restarted = estimate_full_run(target, rate, restarted_span_s)[2]
     return {"window_spacing_m": window_spacing, "window_simulated_s": window_s,
             "window_wall_time_s": wall, "window_steps": records.outcome.steps,
             "window_particles_final": records.fluid_particles,
             "particle_steps_per_s": rate, "target_spacing_m": target_spacing,
             "target_simulated_s": target_end_time_s, "estimated_particles": particles,
             "estimated_steps": steps, "estimated_full_run_s": seconds,
+            "restarted_span_s": restarted_span_s,
+            "estimated_restarted_obstacle_run_s": restarted,
+            "estimated_pair_s": seconds + restarted,
             "binding_limit_window": records.diagnostics["time_step_binding_limit"]}

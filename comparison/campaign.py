@@ -49,7 +49,28 @@ def case_folder(out, case_id):
 
 def _definition(entry):
     """The text that identifies what a case folder was run for."""
-    return (f"# obstacle_height_m = {entry.obstacle_height!r}\n" + entry.case.to_toml())
+    thicknesses = getattr(entry, "sensor_thickness_spacings", ())
+    # the line only when set, so folders run before the field existed stay "finished"
+    extra = (f"# sensor_thickness_spacings = {list(thicknesses)!r}\n" if thicknesses else "")
+    return (f"# obstacle_height_m = {entry.obstacle_height!r}\n" + extra + entry.case.to_toml())
+
+
+def _sensor_solver(entry, threads, progress):
+    """The SPH run_solver with the entry's wall-sensor thicknesses [spacings] (make_solver
+    takes none); same resume and skip-finished behaviour, and like make_solver's it takes
+    no restart options, so every obstacle run of a study starts at t = 0."""
+    from sph.flume_run import run_flume
+
+    from .solvers import finished_run
+
+    def run_solver(c, out_dir):
+        if finished_run(c, out_dir):
+            return None
+        spacing = c.sph.particle_spacing
+        return run_flume(c, out_dir, progress=progress, threads=threads, resume=True,
+                         sensor_thicknesses=tuple(k * spacing for k in
+                                                  entry.sensor_thickness_spacings))
+    return run_solver
 
 
 def case_state(out, entry):
@@ -68,6 +89,8 @@ def case_state(out, entry):
 
 def _meta(entry):
     return {"case_id": entry.case_id, "group": entry.group,
+            "material": "mud" if entry.case.solver == "sph" else "grain",
+            "slope_deg": entry.case.scene.slope_deg,
             "ensemble_member": entry.ensemble_member,
             "material_factor_key": entry.material_factor[0] if entry.material_factor else None,
             "material_factor": entry.material_factor[1] if entry.material_factor else None}
@@ -87,8 +110,11 @@ def run_campaign_case(entry, out, threads=1, progress=False):
     if failure.exists():
         failure.unlink()
     try:
-        solver = make_solver(entry.case, threads=threads, ranks=threads, progress=progress,
-                             resume=True, skip_finished=True)
+        if getattr(entry, "sensor_thickness_spacings", ()) and entry.case.solver == "sph":
+            solver = _sensor_solver(entry, threads, progress)
+        else:
+            solver = make_solver(entry.case, threads=threads, ranks=threads, progress=progress,
+                                 resume=True, skip_finished=True)
         run_pair(entry.case, folder, solver, obstacle_height=entry.obstacle_height)
     except Exception as err:  # a case failure must never stop the campaign
         where = "obstacle" if (folder / "obstacle").exists() else "undisturbed"
@@ -101,6 +127,18 @@ def run_campaign_case(entry, out, threads=1, progress=False):
     return CaseOutcome(entry.case_id, "finished", time.time() - started)
 
 
+def resummarize(campaign, out, report=print):
+    """Derive every finished case's summaries again from its records (after a change of
+    comparison.measure) and rewrite the table; runs nothing. Returns the table."""
+    from .pair import summarize_pair
+
+    for entry in campaign.cases:
+        if case_state(out, entry) == "finished":
+            summarize_pair(case_folder(out, entry.case_id))
+            report(f"{entry.case_id}: summary derived again from its records")
+    return write_table(campaign, out)
+
+
 def write_table(campaign, out):
     """Rewrite table.csv from every case folder; returns the DataFrame."""
     rows = []
@@ -108,8 +146,8 @@ def write_table(campaign, out):
         state = case_state(out, entry)
         meta = {**_meta(entry), "status": state}
         if state == "failed":
-            meta["failure"] = json.loads(
-                (case_folder(out, entry.case_id) / "failure.json").read_text())["error"]
+            failure = json.loads((case_folder(out, entry.case_id) / "failure.json").read_text())
+            meta["failure"], meta["failure_run"] = failure["error"], failure["run"]
         rows.append(case_row(case_folder(out, entry.case_id), meta))
     frame = campaign_table(rows)
     atomic_write_text(Path(out) / "table.csv", frame.to_csv(index=False))
@@ -141,7 +179,8 @@ def measured_rates(campaign, out, threads):
     """Per-case rates: the median measured in this campaign's finished runs, else the
     nominal ones scaled by threads (ranks) per case."""
     rates = {"sph": SPH_PARTICLE_STEPS_PER_S_PER_THREAD * threads,
-             "dem": DEM_ATOM_STEPS_PER_S_PER_RANK * threads, "source": "nominal"}
+             "dem": DEM_ATOM_STEPS_PER_S_PER_RANK * threads}
+    sources = {"sph": "nominal", "dem": "nominal"}
     seen = {"sph": [], "dem": []}
     for entry in campaign.cases:
         for run in ("undisturbed", "obstacle"):
@@ -154,7 +193,8 @@ def measured_rates(campaign, out, threads):
     for solver, values in seen.items():
         if values:
             rates[solver] = sorted(values)[len(values) // 2]
-            rates["source"] = "measured in this campaign"
+            sources[solver] = "measured in this campaign"
+    rates["source"] = f"SPH {sources['sph']}, DEM {sources['dem']}"
     return rates
 
 

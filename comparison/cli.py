@@ -60,7 +60,8 @@ def cmd_validate_dambreak(args):
     out = Path(args.out or f"results/dambreak_{1e3 * case.sph.particle_spacing:g}mm")
     result = run_dambreak(case, out, allow_coarse=args.allow_coarse, progress=not args.quiet,
                           snapshots=not args.no_snapshots,
-                          stop_at_penetration=not args.count_penetrations)
+                          stop_at_penetration=not args.count_penetrations,
+                          study_sound_speeds=args.sound_speed_study or ())
     return _report_validation(result.summary, out, args.json, SUMMARY_KEYS)
 
 
@@ -110,30 +111,66 @@ def cmd_run(args):
         case = case.with_scene(slope_deg=args.slope)
     if args.end_time:
         case = case.with_run(end_time=args.end_time)
+    if (args.seed is not None or args.seeds) and case.solver != "dem":
+        raise CaseError(f"--seed/--seeds: only grain cases (LIGGGHTS) take a seed; {args.case} "
+                        f"is run by {case.solver}, which is deterministic")
+    if args.seed is not None:
+        from comparison.ensemble import with_seed
+        case = with_seed(case, args.seed)
     if case.solver == "sph":
-        from sph.flume_run import run_flume
-
         if args.spacing:
             case = case.with_sph(particle_spacing=args.spacing)
         from sph.model import check_resolution
         check_resolution(case, args.allow_coarse)
-
-        def run_solver(c, out_dir):
-            return run_flume(c, out_dir, allow_coarse=args.allow_coarse,
-                             progress=not args.quiet, threads=args.threads, resume=args.resume)
-    else:
-        from comparison.grain_records import write_common_records
-        from dem_bridge.flume import run_grain_flume
-
-        def run_solver(c, out_dir):
-            return write_common_records(c, run_grain_flume(c, out_dir, ranks=args.ranks))
+    from comparison.solvers import make_solver
+    run_solver = make_solver(case, threads=args.threads, ranks=args.ranks,
+                             allow_coarse=args.allow_coarse, progress=not args.quiet,
+                             resume=args.resume, stop_on_plateau=not args.no_plateau_stop)
     out = Path(args.out or f"results/{case.name}_{case.scene.slope_deg:g}deg")
-    summary = run_pair(case, out, run_solver, obstacle_height=args.obstacle_height)
+
+    def pair(c, folder):
+        return run_pair(c, folder, run_solver, obstacle_height=args.obstacle_height,
+                        restart_upstream_m=None if args.full_obstacle_run
+                        else args.restart_upstream)
+    if args.seeds:
+        from comparison.ensemble import run_seed_ensemble
+        ensemble = run_seed_ensemble(case, out, args.seeds, pair,
+                                     progress=(lambda text: None) if args.quiet else print)
+        print(f"results folder: {out} (ensemble.json, ensemble.csv, seed_1 ... "
+              f"seed_{args.seeds})")
+        for key in ("flow_thickness_m", "depth_averaged_velocity_m_s", "volume_fraction",
+                    "inertial_number", "effective_friction", "p_max_pa.global", "p_peak_pa",
+                    "p_plateau_pa", "max_force_per_width_n_m"):
+            stats = ensemble["numeric"].get(key)
+            if stats:
+                print(f"{key}: mean {stats['mean']:.6g}, std {stats['std']:.3g} "
+                      f"({stats['n']} seeds)")
+        if args.json:
+            print(json.dumps(ensemble, default=float))
+        return 0
+    summary = pair(case, out)
     print(f"results folder: {out}")
     _emit(summary, args.json, ["flow_thickness_m", "depth_averaged_velocity_m_s",
                                "front_velocity_m_s", "froude_front", "obstacle_height_m",
                                "p_peak_pa", "p_plateau_pa", "impact_time_s", "regime",
-                               "dead_zone_length_m", "wall_time_s"])
+                               "dead_zone_length_m", "started_from_s", "simulated_time_s",
+                               "volume_fraction", "inertial_number", "effective_friction",
+                               "wall_time_s"])
+    return 0
+
+
+def cmd_bench_grain(args):
+    from comparison.bench_grain import run_grain_benchmark
+
+    summary = run_grain_benchmark(args.case, window_s=args.window, ranks=args.ranks,
+                                  out_dir=args.out)
+    _emit(summary, args.json, ["bench_grains", "window_s", "ranks", "window_wall_time_s",
+                               "liggghts_wall_time_s", "atom_steps_per_s", "bridge_overhead_s",
+                               "bridge_overhead_fraction", "estimated_default_atoms",
+                               "estimated_default_steps", "estimated_default_run_s",
+                               "estimated_default_pair_s",
+                               "estimated_default_run_s_at_reference_rate",
+                               "estimated_default_bridge_overhead_fraction"])
     return 0
 
 
@@ -143,8 +180,106 @@ def cmd_bench_flume(args):
     summary = run_flume_benchmark(window_s=args.window, threads=args.threads)
     _emit(summary, args.json, ["window_wall_time_s", "window_steps", "particle_steps_per_s",
                                "estimated_particles", "estimated_steps",
-                               "estimated_full_run_s"])
+                               "estimated_full_run_s", "estimated_restarted_obstacle_run_s",
+                               "estimated_pair_s"])
     return 0
+
+
+def cmd_campaign(args):
+    from cases.campaign import load_campaign
+    from comparison.campaign import estimate, run_campaign
+
+    campaign = load_campaign(args.file)
+    out = Path(args.out or f"results/campaign_{campaign.name}")
+    if args.estimate:
+        cost = estimate(campaign, out, args.workers, args.threads)
+        for row in cost["cases"]:
+            print(f"{row['case_id']:<40} {row['state']:<9} {row['particles']:>10.3g} particles"
+                  f" {row['steps']:>10.3g} steps {row['seconds'] / 60:>8.1f} min")
+        print(f"pending cases: {cost['pending']}; serial {cost['serial_s'] / 3600:.2f} h; on "
+              f"{cost['workers']} workers x {cost['threads_per_case']} thread(s): "
+              f"{cost['wall_s'] / 3600:.2f} h ({cost['rates']['source']} rates: SPH "
+              f"{cost['rates']['sph']:.3g} particle-steps/s, DEM {cost['rates']['dem']:.3g} "
+              f"atom-steps/s per case)")
+        return 0
+    if args.resummarize:
+        from comparison.campaign import resummarize
+        table = resummarize(campaign, out)
+        print(f"table: {out / 'table.csv'} ({len(table)} rows)")
+        if args.report:
+            from comparison.report import build_report
+            print(f"report: {build_report(out)}")
+        return 0
+    outcomes, table = run_campaign(campaign, out, workers=args.workers, threads=args.threads,
+                                   scheduler_address=args.scheduler,
+                                   retry_failed=args.retry_failed, progress=not args.quiet)
+    failed = [o for o in outcomes if o.status == "failed"]
+    print(f"campaign folder: {out}")
+    print(f"table: {out / 'table.csv'} ({len(table)} rows; "
+          f"{int((table['status'] == 'finished').sum())} finished, "
+          f"{int((table['status'] == 'failed').sum())} failed)")
+    if args.report:
+        from comparison.report import build_report
+        print(f"report: {build_report(out)}")
+    return 1 if failed else 0
+
+
+def cmd_report(args):
+    from comparison.report import build_report
+
+    path = build_report(Path(args.folder), out=args.out, field_depth_m=args.field_depth,
+                        field_density_kg_m3=args.field_density)
+    print(f"report: {path}")
+    return 0
+
+
+def cmd_calibrate(args):
+    from cases import load_case
+    from comparison.calibrate import (calibration_comment, calibration_summary,
+                                      resolve_case_path, run_calibration, store_in_case_file)
+
+    path = resolve_case_path(args.case)
+    case = load_case(path)
+    if case.solver != "dem":
+        raise CaseError(f"{args.case}: material.kind = {case.material.kind!r}; flume calibrate "
+                        f"calibrates a grain material (material.kind = 'grain')")
+    out = Path(args.out or f"results/{case.name}_calibration")
+    progress = (lambda text: None) if args.quiet else print
+    if args.refit:
+        from comparison.calibrate import refit_calibration
+        calibration = refit_calibration(case, out, progress=progress)
+    else:
+        from comparison.calibrate import DEFAULT_DEPTHS_D, DEFAULT_SLOPES_DEG
+        calibration = run_calibration(case, out, slopes_deg=args.slopes or DEFAULT_SLOPES_DEG,
+                                      depths_d=args.depths or DEFAULT_DEPTHS_D,
+                                      end_time_s=args.end_time, length_d=args.length,
+                                      width_d=args.width, jobs=args.jobs, progress=progress)
+    summary = calibration_summary(calibration, case)
+    print(f"results folder: {out}")
+    for note in calibration.record.get("notes", []):
+        print(f"note: {note}")
+    fit = calibration.mu_of_i
+    if fit is not None:
+        print(f"mu(I): theta_min = {fit.theta_min_deg.value:.2f} +- {fit.theta_min_deg.sigma:.2f} "
+              f"deg, theta_max = {fit.theta_max_deg.value:.2f} +- {fit.theta_max_deg.sigma:.2f} "
+              f"deg, I0 = {fit.inertial_number_0.value:.3f} +- "
+              f"{fit.inertial_number_0.sigma:.3f} ({fit.points} flowing runs, rms residual "
+              f"{fit.rms_residual:.3g})")
+    stop = calibration.h_stop
+    if stop is not None:
+        print(f"h_stop: theta_1 = {stop.theta_1_deg.value:.2f} +- {stop.theta_1_deg.sigma:.2f} "
+              f"deg, theta_2 = {stop.theta_2_deg.value:.2f} +- {stop.theta_2_deg.sigma:.2f} deg, "
+              f"L = {stop.length_diameters.value:.3g} +- {stop.length_diameters.sigma:.2g} d "
+              f"({stop.points} depths)")
+    if calibration.slope_range_deg:
+        low, high = calibration.slope_range_deg
+        print(f"recommended grain campaign slopes: {low:.1f} to {high:.1f} deg")
+    if args.store:
+        fields = store_in_case_file(path, calibration, calibration_comment(calibration, case))
+        print(f"stored in {path}: {', '.join(fields)}")
+    if args.json:
+        print(json.dumps(summary, default=float))
+    return 0 if fit is not None else 1
 
 
 def build_parser():
@@ -172,6 +307,9 @@ def build_parser():
     dambreak.add_argument("--sound-speed", type=float, help="speed of sound c [m/s] (default: "
                           "10 x sqrt(2 g H))")
     dambreak.add_argument("--case", help="a dam-break case file instead of the shipped one")
+    dambreak.add_argument("--sound-speed-study", type=float, nargs="+", metavar="C",
+                          help="also run at these speeds of sound [m/s]: first rise, first "
+                          "peak and noise of each in the summary (sound_speed_study)")
     dambreak.add_argument("--end-time", type=float, help="simulated time [s] (default: t* = 6.2)")
     dambreak.add_argument("--out", help="results folder")
     dambreak.add_argument("--json", action="store_true", help="last stdout line: one JSON object")
@@ -217,11 +355,75 @@ def build_parser():
     run.add_argument("--allow-coarse", action="store_true")
     run.add_argument("--resume", action="store_true", help="continue each run of the pair from "
                      "its checkpoint in the results folder (a killed run, or a longer end time)")
+    run.add_argument("--restart-upstream", type=float, default=0.2,
+                     help="start the obstacle run from the undisturbed run's state when its "
+                     "front was this far [m] upstream of the obstacle (default 0.2)")
+    run.add_argument("--full-obstacle-run", action="store_true",
+                     help="run the obstacle run from t = 0 instead")
+    run.add_argument("--no-plateau-stop", action="store_true",
+                     help="run the obstacle run to --end-time even once the wall-pressure "
+                     "plateau holds")
     run.add_argument("--threads", type=int, help="numba threads")
     run.add_argument("--ranks", type=int, help="MPI ranks of a LIGGGHTS flow run")
+    run.add_argument("--seed", type=int, help="grains: dem.seed of the LIGGGHTS decks "
+                     "(insertion and bed; the primes >= it are used)")
+    run.add_argument("--seeds", type=int, help="grains: run the pair with this many seeds "
+                     "into OUT/seed_1 ... and write OUT/ensemble.json (mean, std of each key)")
     run.add_argument("--quiet", action="store_true", help="no progress bar")
     run.add_argument("--json", action="store_true", help="last stdout line: one JSON object")
     run.set_defaults(func=cmd_run)
+
+    campaign = sub.add_parser("campaign", help="run a campaign file's pairs on Dask (skips "
+                              "finished cases, records failures, resumable)")
+    campaign.add_argument("file", help="campaign file, or a shipped campaign name (quick, study)")
+    campaign.add_argument("--out", help="campaign folder (default: results/campaign_NAME)")
+    where = campaign.add_mutually_exclusive_group()
+    where.add_argument("--workers", type=int, help="worker processes of the local Dask cluster "
+                       "(default: the campaign file's)")
+    where.add_argument("--scheduler", help="address of a running dask.distributed scheduler")
+    campaign.add_argument("--threads", type=int, help="numba threads / MPI ranks per case")
+    campaign.add_argument("--estimate", action="store_true", help="print the expected cost "
+                          "and run nothing")
+    campaign.add_argument("--retry-failed", action="store_true", help="run failed cases again")
+    campaign.add_argument("--resummarize", action="store_true", help="derive the finished "
+                          "cases' summaries again from their records (after a change of the "
+                          "measurement code) and rewrite the table; runs nothing")
+    campaign.add_argument("--report", action="store_true", help="build the report at the end")
+    campaign.add_argument("--quiet", action="store_true", help="no progress bar")
+    campaign.set_defaults(func=cmd_campaign)
+
+    __import__("comparison.studies.cli", fromlist=["register"]).register(sub)  # flume study
+    report = sub.add_parser("report", help="HTML report (figures embedded) of a campaign folder")
+    report.add_argument("folder", help="campaign folder (with table.csv)")
+    report.add_argument("--out", help="HTML path (default: FOLDER/report/report.html)")
+    report.add_argument("--field-depth", type=float, default=1.0, metavar="M",
+                        help="flow depth [m] of the field flow the field-scale table is "
+                        "scaled to by Froude similarity (default 1)")
+    report.add_argument("--field-density", type=float, default=2000.0, metavar="KG_M3",
+                        help="bulk density [kg/m^3] of that field flow (default 2000)")
+    report.set_defaults(func=cmd_report)
+
+    calibrate = sub.add_parser("calibrate", help="fit h_stop(theta) and mu(I) of a grain "
+                               "material from periodic chute flows (LIGGGHTS, one rank a run)")
+    calibrate.add_argument("case", help="grain case file or shipped case name")
+    calibrate.add_argument("--slopes", type=float, nargs="+", metavar="DEG",
+                           help="slopes [deg] (default: 14 16 18 20 22 24)")
+    calibrate.add_argument("--depths", type=float, nargs="+", metavar="D",
+                           help="layer depths [grain diameters] (default: 3 5 8 12)")
+    calibrate.add_argument("--end-time", type=float, default=0.6,
+                           help="simulated time of each run [s] (a stopped layer ends sooner)")
+    calibrate.add_argument("--length", type=float, default=20, help="cell length [d]")
+    calibrate.add_argument("--width", type=float, default=4.0, help="cell width [d]")
+    calibrate.add_argument("--jobs", type=int, default=1, help="runs at once (one core each)")
+    calibrate.add_argument("--out", help="results folder (default: results/CASE_calibration); "
+                           "runs already measured there are reused")
+    calibrate.add_argument("--store", action="store_true", help="write the fit into the case "
+                           "file's [material] table")
+    calibrate.add_argument("--refit", action="store_true", help="run nothing: measure again "
+                           "and fit every finished run in --out (runs of several calls)")
+    calibrate.add_argument("--quiet", action="store_true", help="no line per run")
+    calibrate.add_argument("--json", action="store_true", help="last stdout line: one JSON object")
+    calibrate.set_defaults(func=cmd_calibrate)
 
     show = sub.add_parser("show", help="draw a case's scene (PNG) from the case alone")
     show.add_argument("case", help="case file or shipped case name")
@@ -244,6 +446,14 @@ def build_parser():
     fl.add_argument("--threads", type=int, help="numba threads")
     fl.add_argument("--json", action="store_true", help="last stdout line: one JSON object")
     fl.set_defaults(func=cmd_bench_flume)
+    gr = bsub.add_parser("grain", help="grain flume window on a small reservoir (LIGGGHTS): "
+                         "atom-steps/s, bridge overhead, estimated default run wall time")
+    gr.add_argument("--case", default="grain_flume", help="grain case (default: grain_flume)")
+    gr.add_argument("--window", type=float, default=0.03, help="simulated flow window [s]")
+    gr.add_argument("--ranks", type=int, default=1, help="MPI ranks of the flow run")
+    gr.add_argument("--out", help="keep the bench run's results folder here")
+    gr.add_argument("--json", action="store_true", help="last stdout line: one JSON object")
+    gr.set_defaults(func=cmd_bench_grain)
     return parser
 
 

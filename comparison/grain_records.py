@@ -3,16 +3,42 @@
 The LIGGGHTS bridge writes its raw outputs (obstacle force series, particle dumps);
 this turns them into the sensor series the mud flume writes: the same scene sensors
 (surge front, probe at the obstacle position, free surface: cases.flume_sensors)
-sampled on every dump, and the wall pressure of the whole face from the obstacle
-force, P = F_x / (H W), as the 'global' wall sensor of thickness one grain diameter.
+sampled on every dump (the probe's thickness_m is the grains' flow thickness,
+with their volume fraction beside it: probe_layer), and the wall pressure of
+the whole face from the obstacle force, P = F_x / (H W), as the 'global' wall
+sensor of thickness one grain diameter.
 Then `comparison.measure.summarize_flume` reads it like any other run.
 """
+import numpy as np
 import pandas as pd
 
 from cases.flume_sensors import flume_sensors, wall_sensor_name
 from cases.results import ResultsFolder
+from comparison.granular_flow import layer_from_grains
 from dem_bridge.contact import bed_atom_type
 from dem_bridge.readers import read_particle_views
+
+
+PROBE_LAYER_QUANTITIES = {"thickness_m": "m", "volume_fraction": "1", "solid_thickness_m": "m"}
+
+
+def probe_layer(view, box, slab_width, grain_diameter):
+    """Flow thickness [m], bulk volume fraction [-] and solid thickness [m] of the grains
+    whose centres lie in the probe's x range (comparison.granular_flow.layer_from_grains
+    over the bed area box width x slab width).
+
+    The box sensor's own thickness_m is the grains' volume per width over the box
+    width: the solid-equivalent thickness phi h, which for a fluid is its thickness.
+    The grains' flow thickness is that divided by their volume fraction, so the
+    probe's thickness_m is replaced by it (and the volume fraction recorded), so that
+    every solver's probe thickness means the thickness of the flowing layer.
+    """
+    inside = (view.x >= box.x_min) & (view.x < box.x_max) & (view.z >= box.z_min) \
+        & (view.z < box.z_max)
+    radius = np.cbrt(3.0 * view.volume[inside] * slab_width / (4.0 * np.pi))
+    h, phi, solid = layer_from_grains(view.z[inside] - box.z_min, radius,
+                                      box.width * slab_width, grain_diameter)
+    return {"thickness_m": h, "volume_fraction": phi, "solid_thickness_m": solid}
 
 
 def write_common_records(case, grain_run):
@@ -26,10 +52,17 @@ def write_common_records(case, grain_run):
     sensors = flume_sensors(case, d, (d,), wall_boxes=False)
     sensors = [s for s in sensors if s.name != "wall_profile"]
     for sensor in sensors:
-        series = results.add_series(sensor.name, sensor.quantities)
+        probe = sensor.name == "probe"
+        quantities = dict(sensor.quantities)
+        if probe:
+            quantities.update(PROBE_LAYER_QUANTITIES)
+        series = results.add_series(sensor.name, quantities)
         for time_s, view in views:
             if sensor.due(time_s):
-                series.append(time_s, sensor.sample(view, time_s))
+                values = sensor.sample(view, time_s)
+                if probe:
+                    values.update(probe_layer(view, sensor.box, case.dem.slab_width, d))
+                series.append(time_s, values)
     if grain_run.force_csv is not None:
         force = pd.read_csv(grain_run.force_csv)
         series = results.add_series(wall_sensor_name("global", d, d), {"pressure_pa": "Pa"})

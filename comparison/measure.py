@@ -17,7 +17,11 @@ Conventions, stated once:
 - dead-zone length: distance upstream of the wall face over which the
   time-averaged thickness with the obstacle exceeds the undisturbed one by more
   than one particle spacing (grain diameter);
-- regime: "jet" when P_peak > P_plateau on the global sensor, else "dead-zone".
+- regime: "jet" when the impact peak stands above the plateau on the global sensor
+  once filtered over REGIME_WINDOW_S (20 ms), else "dead-zone": a weakly
+  compressible impact rings for a few acoustic times H/c (milliseconds), which the
+  5 ms filter keeps in P_peak; the regimes differ in whether the maximum is the
+  impact or the slowly built plateau, a distinction on the flow's time scale.
 """
 import json
 import math
@@ -27,30 +31,17 @@ import numpy as np
 import pandas as pd
 
 from cases import load_case
-from cases.flume_sensors import wall_sensor_name
+from cases.flume_sensors import (IMPACT_THRESHOLD_PA, LOWPASS_WINDOW_S, lowpass,  # noqa: F401
+                                 wall_sensor_name)
 
 from .formulas import froude_number, reynolds_mud
+from .granular_flow import granular_summary
 
-LOWPASS_WINDOW_S = 5e-3
-IMPACT_THRESHOLD_PA = 10.0
 PEAK_WINDOW_S = 0.1
+REGIME_WINDOW_S = 0.02
 PLATEAU_FRACTION = 0.25
 STEADY_TOLERANCE = 0.05
 GRAVITY = 9.81
-
-
-def lowpass(time_s, values, window_s=LOWPASS_WINDOW_S):
-    """Centred moving average over window_s [s] of a uniformly sampled series."""
-    values = np.asarray(values, dtype=float)
-    if values.size < 2:
-        return values.copy()
-    dt = float(np.median(np.diff(time_s)))
-    n = max(1, int(round(window_s / dt)))
-    if n <= 1:
-        return values.copy()
-    kernel = np.ones(n) / n
-    padded = np.pad(values, (n // 2, n - 1 - n // 2), mode="edge")
-    return np.convolve(padded, kernel, mode="valid")
 
 
 def impact_time(time_s, pressure, threshold_pa=IMPACT_THRESHOLD_PA):
@@ -77,6 +68,19 @@ def pressure_signals(time_s, pressure, window_s=LOWPASS_WINDOW_S,
     start = time_s[-1] - plateau_fraction * (time_s[-1] - t_impact)
     out["p_plateau_pa"] = float(filtered[time_s >= start].mean())
     return out, filtered
+
+
+def regime_of(time_s, pressure, impact_time_s, plateau_pa, window_s=REGIME_WINDOW_S,
+              peak_window_s=PEAK_WINDOW_S):
+    """('jet' | 'dead-zone', the impact peak [Pa] filtered over window_s [s]): jet when
+    that peak, the maximum within peak_window_s after impact, exceeds plateau_pa."""
+    if not (math.isfinite(impact_time_s) and math.isfinite(plateau_pa)):
+        return "dead-zone", float("nan")
+    time_s = np.asarray(time_s, dtype=float)
+    filtered = lowpass(time_s, pressure, window_s)
+    after = (time_s >= impact_time_s) & (time_s <= impact_time_s + peak_window_s)
+    peak = float(filtered[after].max()) if after.any() else float("nan")
+    return ("jet" if peak > plateau_pa else "dead-zone"), peak
 
 
 def arrival_time(time_s, front_m, position_m):
@@ -170,11 +174,31 @@ def undisturbed_flow(folder, case):
         return {"flow_thickness_m": float("nan"), "depth_averaged_velocity_m_s": float("nan"),
                 "front_velocity_m_s": front_velocity, "arrival_time_s": arrival,
                 "steady_window_s": [float("nan"), float("nan")]}
-    return {"flow_thickness_m": float(thickness[window].mean()),
-            "depth_averaged_velocity_m_s": float(probe["u_m_s"].to_numpy()[window].mean()),
-            "front_velocity_m_s": front_velocity, "arrival_time_s": arrival,
-            "steady_window_s": [float(tp[window][0]), float(tp[window][-1])],
-            "steady_tolerance": STEADY_TOLERANCE}
+    out = {"flow_thickness_m": float(thickness[window].mean()),
+           "depth_averaged_velocity_m_s": float(probe["u_m_s"].to_numpy()[window].mean()),
+           "front_velocity_m_s": front_velocity, "arrival_time_s": arrival,
+           "steady_window_s": [float(tp[window][0]), float(tp[window][-1])],
+           "steady_tolerance": STEADY_TOLERANCE}
+    if "volume_fraction" in probe:  # grains: depth-averaged volume fraction at the probe
+        out["volume_fraction"] = float(probe["volume_fraction"].to_numpy()[window].mean())
+    return out
+
+
+def inflow_discharge(folder, density, window_s=None):
+    """Discharge per width [m^2/s] that entered the domain (constant-head re-insertion or
+    inflow buffer): the least-squares slope of the inserted mass (mass_books series)
+    over window_s = [start, end] [s] (default: the last half of the record), / density.
+    NaN without the series or with fewer than 3 samples in the window."""
+    frame = _series(folder, "mass_books")
+    if frame is None or frame.empty:
+        return float("nan")
+    t = frame["time_s"].to_numpy()
+    start, end = window_s if window_s is not None else (0.5 * (t[0] + t[-1]), t[-1])
+    keep = (t >= start) & (t <= end)
+    if keep.sum() < 3:
+        return float("nan")
+    slope = np.polyfit(t[keep], frame["inserted_mass_kg_m"].to_numpy()[keep], 1)[0]
+    return float(slope / density)
 
 
 def summarize_flume(folder, undisturbed=None, undisturbed_folder=None):
@@ -204,13 +228,27 @@ def summarize_flume(folder, undisturbed=None, undisturbed_folder=None):
     if case.solver == "sph" and math.isfinite(h) and h > 0 and math.isfinite(u):
         summary["reynolds"] = float(reynolds_mud(material.density, u, h, material.yield_stress,
                                                  material.consistency, material.flow_index))
+    if material.kind == "grain":  # phi, I, mu(I), Re = Fr^2 / mu(I) (comparison.granular_flow)
+        summary.update(granular_summary(h, u, flow.get("volume_fraction"), scene.slope_deg,
+                                        material))
+    window = flow.get("steady_window_s")
+    if window is None or not all(math.isfinite(v) for v in window):
+        window = None
+    if scene.obstacle_height is None:
+        # entering discharge over the quasi-steady body (the reservoir's or inflow's)
+        summary["inflow_discharge_m2_s"] = inflow_discharge(
+            folder, getattr(material, "density", float("nan")), window)  # grains: no density
     if scene.obstacle_height is not None:
         summary.update(_wall_measurements(folder, case, run, spacing))
         if undisturbed_folder is not None:
             summary.update(_dead_zone(folder, undisturbed_folder, scene, spacing))
-    for key in ("particles", "steps", "wall_time_s", "particle_steps_per_s", "diagnostics"):
+    for key in ("particles", "steps", "wall_time_s", "particle_steps_per_s", "diagnostics",
+                "stop_rule", "reservoir_mode"):
         if key in run:
             summary[key] = run[key]
+    started = run.get("started_from")
+    summary["started_from_s"] = float(started["time_s"]) if started else 0.0
+    summary["simulated_time_s"] = run.get("simulated_time_s")
     summary["particles"] = run.get("fluid_particles_final", run.get("particles"))
     return summary
 
@@ -236,8 +274,9 @@ def _wall_measurements(folder, case, run, spacing):
                                              frame["pressure_pa"].to_numpy())
         out["p_max_pa"][name] = signals["p_max_pa"]
         if name == "global":
-            glob = (frame["time_s"].to_numpy(), filtered, signals)
-    t, filtered, signals = glob
+            glob = (frame["time_s"].to_numpy(), filtered, signals,
+                    frame["pressure_pa"].to_numpy())
+    t, filtered, signals, raw = glob
     out.update({k: signals[k] for k in ("p_peak_pa", "p_peak_time_s", "p_plateau_pa",
                                         "impact_time_s")})
     force = wall_force(t, filtered, scene.obstacle_height)
@@ -257,8 +296,9 @@ def _wall_measurements(folder, case, run, spacing):
         moments = [centre_of_pressure(centres, np.clip(row, 0.0, None)) for row in pressures]
         out["max_overturning_moment_n"] = float(max(
             (zc * f for zc, f in moments if math.isfinite(zc)), default=0.0))
-    peak, plateau = out["p_peak_pa"], out["p_plateau_pa"]
-    out["regime"] = "jet" if (math.isfinite(peak) and peak > plateau) else "dead-zone"
+    out["regime"], out["p_peak_regime_filter_pa"] = regime_of(
+        t, raw, signals["impact_time_s"], out["p_plateau_pa"])
+    out["regime_window_s"] = REGIME_WINDOW_S
     probe = _series(folder, "probe")
     if probe is not None and math.isfinite(signals["impact_time_s"]):
         near = probe["time_s"] <= signals["impact_time_s"] + 0.05

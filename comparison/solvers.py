@@ -3,6 +3,7 @@ run's raw records (sensor CSVs, run.json) into out_dir, for SPH or LIGGGHTS alik
 """
 import json
 from pathlib import Path
+from types import SimpleNamespace
 
 FINISHED = ("finished", "steady")
 
@@ -20,20 +21,27 @@ def finished_run(case, out_dir):
 
 
 def make_solver(case, threads=None, ranks=None, allow_coarse=False, progress=True,
-                resume=False, skip_finished=False):
+                resume=False, skip_finished=False, stop_on_plateau=True):
     """run_solver(case, out_dir) for the case's solver.
 
     threads: numba threads of an SPH run; ranks: MPI ranks of a LIGGGHTS flow run;
     resume: an SPH run continues from the checkpoint in its folder; skip_finished: a
-    folder that already holds a finished run of the same case is left as it is."""
+    folder that already holds a finished run of the same case is left as it is;
+    stop_on_plateau: an SPH run ends when its plateau holds (end_time the cap)."""
     if case.solver == "sph":
-        from sph.flume_run import run_flume
+        from sph.flume_run import STATE_AT_FRONT, run_flume
 
-        def run_solver(c, out_dir):
+        def run_solver(c, out_dir, save_state_at_front_m=None, start_from=None):
+            """The SPH run; the two options let the pair start the obstacle run from the
+            undisturbed run's state (comparison.pair)."""
             if skip_finished and finished_run(c, out_dir):
-                return None
+                state = Path(out_dir) / STATE_AT_FRONT
+                wanted = save_state_at_front_m is not None and state.exists()
+                return SimpleNamespace(saved_state=state if wanted else None)
             return run_flume(c, out_dir, allow_coarse=allow_coarse, progress=progress,
-                             threads=threads, resume=resume)
+                             threads=threads, resume=resume,
+                             save_state_at_front_m=save_state_at_front_m,
+                             start_from=start_from, stop_on_plateau=stop_on_plateau)
     else:
         from comparison.grain_records import write_common_records
         from dem_bridge.flume import run_grain_flume

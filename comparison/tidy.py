@@ -17,10 +17,7 @@ from .formulas import (
     dead_zone_gravity_pressure_ratio,
     dead_zone_variants,
     earth_pressure_coefficient,
-    friction_mu_of_i,
     granular_dead_zone_length,
-    inertial_number_from_froude,
-    reynolds_grain,
 )
 from .formulas.pressures import (
     BAGNOLD_BETA,
@@ -29,9 +26,6 @@ from .formulas.pressures import (
     velocity_profile_coefficient_mud,
 )
 
-# physics.md section 2: the source's mu(I) of its 2D disks, used for grains only when
-# the material carries no calibrated fit of its own (the row says which was used)
-SOURCE_FRICTION = {"theta_min_deg": 14.0, "theta_max_deg": 24.0, "inertial_number_0": 0.3}
 # random close packing of a flowing 3D assembly when a run recorded no volume fraction
 DEFAULT_VOLUME_FRACTION = 0.6
 SENSORS = ("global", "foot", "centre", "top")
@@ -41,19 +35,19 @@ SUMMARY_COLUMNS = (
     "obstacle_to_flow_ratio", "p_peak_pa", "p_peak_time_s", "p_plateau_pa", "impact_time_s",
     "max_force_per_width_n_m", "centre_of_pressure_m", "max_overturning_moment_n",
     "impact_impulse_n_s_m", "dead_zone_length_m", "dead_zone_angle_deg", "regime",
+    "p_peak_regime_filter_pa", "regime_window_s",
     "flow_criterion", "volume_fraction", "inertial_number", "effective_friction",
     "particles", "steps", "particle_steps_per_s")
 
 
 def grain_friction(material):
-    """(theta_min [deg], theta_max [deg], I0 [-], source) of a grain material: its
-    calibrated mu(I) fit when it carries one, else the source study's 2D values."""
-    fit = [getattr(material, name, None) for name in
-           ("mu_i_theta_min_deg", "mu_i_theta_max_deg", "mu_i_inertial_number_0")]
-    if all(v is not None for v in fit):
-        return (*map(float, fit), "calibrated")
-    return (SOURCE_FRICTION["theta_min_deg"], SOURCE_FRICTION["theta_max_deg"],
-            SOURCE_FRICTION["inertial_number_0"], "source 2D disks (physics.md section 2)")
+    """(theta_min [deg], theta_max [deg], I0 [-], source) of a grain material's mu(I)
+    law: calibrated when the case file carries the fit's uncertainties (`flume
+    calibrate --store`), else the source study's 2D values the material defaults to."""
+    source = ("calibrated" if material.friction_angle_min_sigma_deg is not None
+              else "source 2D disks (physics.md section 2)")
+    return (material.friction_angle_min_deg, material.friction_angle_max_deg,
+            material.inertial_number_ref, source)
 
 
 def _finite(value):
@@ -63,14 +57,14 @@ def _finite(value):
 
 def comparison_quantities(summary, case):
     """Reference pressures P_kin, P_g [Pa] (physics.md section 6, with the 1/2 of the
-    erratum), the ratios of P_max and P_plateau to them, the dead-zone model (source
-    variant, with and without the undisturbed hydrostatic part), beta, k, and for grains
-    Re = Fr^2 / mu(I) and I; NaN where the flow gave no thickness or velocity."""
+    erratum), the ratios of P_max, P_peak and P_plateau to them, the dead-zone model
+    (source variant, with and without the undisturbed hydrostatic part), beta, k, the
+    granular dead-zone length; NaN where the flow gave no thickness or velocity. Re, I
+    and phi come from the summary (comparison.measure), never recomputed here."""
     material, scene = case.material, case.scene
     slope = math.radians(scene.slope_deg)
     h = summary.get("flow_thickness_m", float("nan"))
     u = summary.get("depth_averaged_velocity_m_s", float("nan"))
-    froude = summary.get("froude_depth_averaged", float("nan"))
     obstacle = summary.get("obstacle_height_m")
     out = {"velocity_profile_coefficient": float("nan"), "earth_pressure_coefficient":
            float("nan"), "bulk_density_kg_m3": float("nan"), "p_kin_pa": float("nan"),
@@ -93,14 +87,6 @@ def comparison_quantities(summary, case):
         k, beta = float(earth_pressure_coefficient(theta_min)), BAGNOLD_BETA
         bed_friction, bed_yield = math.tan(math.radians(theta_min)), 0.0
         out["friction_source"] = source
-        if _finite(froude) and _finite(h) and h > 0:
-            inertial = summary.get("inertial_number")
-            if not _finite(inertial):
-                inertial = float(inertial_number_from_froude(froude, material.mean_diameter, h))
-            mu = float(friction_mu_of_i(inertial, theta_min, theta_max, i0))
-            out["inertial_number_used"] = inertial
-            out["friction_mu_of_i"] = mu
-            out["reynolds"] = float(reynolds_grain(froude, mu))
         if _finite(obstacle) and scene.slope_deg > theta_min:
             out["granular_dead_zone_length_m"] = float(
                 granular_dead_zone_length(obstacle, slope, theta_min))

@@ -7,9 +7,11 @@ runner    LIGGGHTS as a subprocess (LiggghtsError, LiggghtsNotFoundError)
 readers   obstacle force file, text dumps -> DataFrames and cases.sensors.ParticleView
 collision the measured restitution of every contact pair
 flume     run_grain_flume: cached settle + flow into a cases.results.ResultsFolder
+chute     the periodic chute cell of the calibration (no reservoir): deck, run, records
 
 Imports only `cases` (and numpy, pandas, the standard library).
 """
+from .chute import ChuteCell, ChuteRun, chute_cell, chute_deck, read_chute_run, run_chute
 from .collision import measure_restitution
 from .contact import contact_tables, size_classes, time_step
 from .deck import fill_deck, flow_deck
@@ -17,7 +19,8 @@ from .flume import GrainFlumeRun, SettledReservoir, run_grain_flume, settle_rese
 from .readers import particle_view, read_dump, read_obstacle_force, read_particle_views
 from .runner import LiggghtsError, LiggghtsNotFoundError, run_liggghts
 
-__all__ = ["GrainFlumeRun", "LiggghtsError", "LiggghtsNotFoundError", "SettledReservoir",
+__all__ = ["ChuteCell", "ChuteRun", "chute_cell", "chute_deck", "read_chute_run", "run_chute",
+           "GrainFlumeRun", "LiggghtsError", "LiggghtsNotFoundError", "SettledReservoir",
            "contact_tables", "fill_deck", "flow_deck", "measure_restitution", "particle_view",
            "read_dump", "read_obstacle_force", "read_particle_views", "run_grain_flume",
            "run_liggghts", "settle_reservoir", "size_classes", "time_step"]

@@ -40,6 +40,7 @@ from dataclasses import dataclass
 
 from cases import CaseError, Flume, GrainMaterial
 from cases.scenes import GRAVITY
+from cases.seeds import primes_from
 
 from .contact import bed_atom_type, contact_tables, size_classes, time_step
 from .geometry import (fill_grain_count, fill_region, floor_z, flow_box, max_radius,
@@ -53,30 +54,6 @@ DUMP_FIELDS = "id type radius x y z vx vy vz"
 def number(value):
     """A float as LIGGGHTS input text (9 significant digits, stable for golden files)."""
     return f"{float(value):.9g}"
-
-
-def is_prime(value):
-    if value < 2:
-        return False
-    if value % 2 == 0:
-        return value == 2
-    factor = 3
-    while factor * factor <= value:
-        if value % factor == 0:
-            return False
-        factor += 2
-    return True
-
-
-def primes_from(start, count):
-    """The `count` smallest primes >= start (LIGGGHTS seeds must be primes > 10000)."""
-    out = []
-    candidate = max(int(start), 10007)
-    while len(out) < count:
-        if is_prime(candidate):
-            out.append(candidate)
-        candidate += 1
-    return out
 
 
 def mode_of(case):

@@ -138,6 +138,20 @@ def _warnings(text):
     return tuple(seen)
 
 
+def _die_with_parent():
+    """In the child before exec: ask Linux to SIGTERM LIGGGHTS (or mpirun) when the
+    Python process that started it dies, so a killed campaign worker leaves no LIGGGHTS
+    running on. No-op where prctl is unavailable."""
+    try:
+        import ctypes
+        import signal
+
+        pr_set_pdeathsig = 1
+        ctypes.CDLL("libc.so.6", use_errno=True).prctl(pr_set_pdeathsig, signal.SIGTERM)
+    except (OSError, AttributeError):
+        pass
+
+
 def run_liggghts(deck_name, work_dir, ranks=1, timeout_s=None, extra_args=()):
     """Run LIGGGHTS on the input file `deck_name` inside `work_dir`; return a LiggghtsRun.
 
@@ -160,7 +174,8 @@ def run_liggghts(deck_name, work_dir, ranks=1, timeout_s=None, extra_args=()):
     start = time.perf_counter()
     with open(screen_path, "w") as screen:
         process = subprocess.Popen(command, cwd=work_dir, stdout=screen,
-                                   stderr=subprocess.STDOUT, stdin=subprocess.DEVNULL, env=env)
+                                   stderr=subprocess.STDOUT, stdin=subprocess.DEVNULL, env=env,
+                                   preexec_fn=_die_with_parent)
         try:
             returncode = process.wait(timeout=timeout_s)
         except subprocess.TimeoutExpired:

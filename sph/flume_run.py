@@ -1,20 +1,42 @@
-"""One SPH run of a flume case: particles, sensors from the scene, reservoir and
-outflow operations, the run loop. Writes raw records only (sensor series,
+"""One SPH run of a flume case: particles, sensors from the scene, reservoir (or inflow)
+and outflow operations, the run loop. Writes raw records only (sensor series,
 snapshots, run facts); comparison/ derives the summary from them.
+
+A run with an obstacle stops once the wall-pressure plateau holds, a run without once
+the flow thickness at the obstacle position holds (cases.flume_sensors.plateau_holds;
+end_time is the cap). A run may save its state when
+the surge front first reaches a given x (save_state_at_front_m), and a run may begin
+from such a state (start_from): the obstacle run of a pair starts from the undisturbed
+run's state shortly before the front gets to the obstacle position.
 """
+import json
 from dataclasses import dataclass
+from pathlib import Path
 
-from cases.flume_sensors import DEFAULT_SENSOR_THICKNESS_SPACINGS, flume_sensors
+import numpy as np
 
-from .operations import ConstantHeadReservoir, Outflow
+from cases.flume_sensors import (ARRIVAL_THICKNESS_SPACINGS, DEFAULT_SENSOR_THICKNESS_SPACINGS,
+                                 PLATEAU_CHECK_INTERVAL_S,
+                                 PLATEAU_TOLERANCE, PLATEAU_WINDOW_S, flume_sensors,
+                                 plateau_holds, wall_sensor_name)
+from cases.results import atomic_write_json
+from cases.sensors import Schedule, SurgeFront
+
+from .operations import ConstantHeadReservoir, InflowBuffer, Outflow
 from .particles import boundary_rows
-from .simulation import Simulation, start_run
+from .simulation import Simulation, save_checkpoint, start_run
 
+STATE_AT_FRONT = "state_at_front.npz"
+# series whose sensor is the same with and without the obstacle (copied into a run that
+# starts from the undisturbed run's state)
+SHARED_SERIES = ("front", "free_surface", "mass_books")
 
 
 @dataclass(frozen=True)
 class FlumeRecords:
-    """Where a run put its records, and the facts the comparison layer needs."""
+    """Where a run put its records, and the facts the comparison layer needs.
+    saved_state: the state saved when the front reached save_state_at_front_m (None if
+    not asked or not reached)."""
 
     folder: object
     outcome: object
@@ -22,16 +44,116 @@ class FlumeRecords:
     sensor_thicknesses: tuple
     diagnostics: dict
     fluid_particles: int
+    saved_state: object = None
+
+
+class PlateauCriterion:
+    """Stop rule of a run with an obstacle: cases.flume_sensors.plateau_holds on the
+    global wall sensor's series, checked every check_interval_s [s] of simulated time."""
+
+    status = "plateau"
+    needs_view = False
+
+    def __init__(self, series, check_interval_s=PLATEAU_CHECK_INTERVAL_S,
+                 window_s=PLATEAU_WINDOW_S, tolerance=PLATEAU_TOLERANCE, column="pressure_pa",
+                 threshold=None, what="wall-pressure plateau"):
+        self.series = series
+        self.column = series.columns.index(column)
+        self.window_s, self.tolerance = window_s, tolerance
+        self.threshold = threshold
+        self.what = what
+        self.unit = "Pa" if column == "pressure_pa" else "m"
+        self.schedule = Schedule(check_interval_s, start_s=check_interval_s)
+        self.holds, self.facts = False, {}
+
+    def update(self, time_s, view):
+        if not self.schedule.due(time_s) or len(self.series.rows) < 3:
+            return
+        rows = np.asarray(self.series.rows, dtype=float)
+        extra = {} if self.threshold is None else {"threshold_pa": self.threshold}
+        self.holds, self.facts = plateau_holds(rows[:, 0], rows[:, self.column],
+                                               self.window_s, self.tolerance, **extra)
+
+    def reached(self, time_s):
+        return self.holds
+
+    def describe(self):
+        f = self.facts
+        u = self.unit
+        return (f"{self.what}: the 5 ms-filtered {self.series.path.stem} "
+                f"{self.series.columns[self.column]} mean over the last {self.window_s:g} s "
+                f"({f.get('mean_last_pa', float('nan')):.4g} {u}) is within "
+                f"{self.tolerance:.0%} of the {self.window_s:g} s before "
+                f"({f.get('mean_previous_pa', float('nan')):.4g} {u}), onset at "
+                f"{f.get('impact_time_s', float('nan')):.4g} s")
+
+
+class MassBooks:
+    """Sensor of the model's mass books [kg/m]: fluid in the domain, inserted, removed,
+    and the fluid particle count (the discharge of a reservoir or inflow is the slope of
+    inserted mass over time)."""
+
+    quantities = {"fluid_mass_kg_m": "kg/m", "inserted_mass_kg_m": "kg/m",
+                  "removed_mass_kg_m": "kg/m", "fluid_particles": "1"}
+
+    def __init__(self, name, model, interval_s):
+        self.name = name
+        self.model = model
+        self.schedule = Schedule(interval_s)
+
+    def due(self, time_s):
+        return self.schedule.due(time_s)
+
+    def sample(self, view, time_s):
+        m = self.model
+        fluid = m.pa.fluid_idx
+        return {"fluid_mass_kg_m": float(m.pa.mass[fluid].sum()),
+                "inserted_mass_kg_m": m.inserted_mass, "removed_mass_kg_m": m.removed_mass,
+                "fluid_particles": int(fluid.size)}
+
+
+class SaveStateAtFront:
+    """Operation: the first time the surge front (cases.sensors.SurgeFront) is at or past
+    x_front [m], save the model's state to path (with path + '.json': time, front)."""
+
+    def __init__(self, path, x_front, particle_spacing, interval_s):
+        self.path = Path(path)
+        self.x_front = float(x_front)
+        self.front = SurgeFront("front", interval_s, particle_spacing)
+        self.schedule = Schedule(interval_s, start_s=interval_s)
+        self.saved = self.path.exists()
+
+    def apply(self, model):
+        if self.saved:
+            return {}
+        view = model.view()
+        position = self.front.position(view)
+        if not position >= self.x_front:
+            return {}
+        save_checkpoint(self.path, model)
+        atomic_write_json(str(self.path) + ".json", {
+            "time_s": model.time_s, "front_m": position, "requested_front_m": self.x_front,
+            "max_x_m": float(view.x.max()), "steps": model.step_count})
+        self.saved = True
+        return {"saved_state_s": model.time_s}
 
 
 def run_flume(case, out_dir, allow_coarse=False, sensor_thicknesses=None, progress=True,
-              threads=None, resume=False):
-    """Run a flume case to its end time; returns FlumeRecords.
+              threads=None, resume=False, save_state_at_front_m=None, start_from=None,
+              stop_on_plateau=True):
+    """Run a flume case until the wall-pressure plateau holds (with an obstacle) or the
+    probe's flow thickness at the obstacle position holds (without), end_time the cap
+    (stop_on_plateau=False: always to end_time); returns FlumeRecords.
 
     The run checkpoints to out_dir/checkpoint.npz every run.checkpoint_interval_s of wall
     time and at its end; resume=True continues from that checkpoint (a killed run, or a
     finished one whose end time was raised) and gives the same records as one
-    uninterrupted run."""
+    uninterrupted run. save_state_at_front_m [m]: save the state to
+    out_dir/state_at_front.npz when the front first reaches that x. start_from: such a
+    state (of a run of the same case without obstacle): this run's fluid and clocks
+    begin there, the obstacle added (refused if fluid is already where it goes); the
+    series of SHARED_SERIES are copied from the state's folder up to its time. A
+    checkpoint of this run (resume=True) takes precedence over start_from."""
     scene, spacing = case.scene, case.sph.particle_spacing
     if sensor_thicknesses is None:
         sensor_thicknesses = (DEFAULT_SENSOR_THICKNESS_SPACINGS * spacing,)
@@ -42,15 +164,45 @@ def run_flume(case, out_dir, allow_coarse=False, sensor_thicknesses=None, progre
         block = scene.fluid_blocks()[0].shape
         operations.append(ConstantHeadReservoir(block, spacing, model.prm.rho0, model.prm.c,
                                                 model.prm.gz))
-    simulation = Simulation(model, results, flume_sensors(case, spacing, sensor_thicknesses),
-                            case.run.end_time, solids=scene.solids(wall),
+    elif scene.reservoir_mode == "inflow":
+        operations.append(InflowBuffer(scene.inflow_buffer(), spacing, scene.inflow_discharge,
+                                       model.prm.rho0, model.prm.c, model.prm.gz))
+    if save_state_at_front_m is not None:
+        operations.append(SaveStateAtFront(results.path / STATE_AT_FRONT, save_state_at_front_m,
+                                           spacing, case.run.sample_interval))
+    sensors = flume_sensors(case, spacing, sensor_thicknesses)
+    sensors.append(MassBooks("mass_books", model, case.run.sample_interval))
+    simulation = Simulation(model, results, sensors, case.run.end_time,
+                            solids=scene.solids(wall),
                             snapshot_interval_s=case.run.snapshot_interval,
                             checkpoint_interval_s=case.run.checkpoint_interval,
                             checkpoint_path=results.path / "checkpoint.npz",
                             progress=progress, operations=operations)
+    if scene.obstacle_height is not None and stop_on_plateau:
+        simulation.steady = PlateauCriterion(
+            results.series[wall_sensor_name("global", sensor_thicknesses[0], spacing)])
+    elif stop_on_plateau:
+        simulation.steady = PlateauCriterion(
+            results.series["probe"], column="thickness_m",
+            threshold=ARRIVAL_THICKNESS_SPACINGS * spacing, what="quasi-steady flow thickness")
+    started_from = None
     if resume and (results.path / "checkpoint.npz").exists():
         simulation.resume_from(results.path / "checkpoint.npz")
+        previous = results.path / "started_from.json"
+        if previous.exists():
+            started_from = json.loads(previous.read_text())
+    elif start_from is not None:
+        start_from = Path(start_from)
+        new = [s for s in scene.solids(wall) if s.role == "obstacle"]
+        t0 = simulation.start_from(start_from, new_solids=new,
+                                   earlier_series_folder=start_from.parent,
+                                   series_names=SHARED_SERIES)
+        facts_path = Path(str(start_from) + ".json")
+        facts = json.loads(facts_path.read_text()) if facts_path.exists() else {}
+        started_from = {"state": str(start_from), "time_s": t0, "front_m": facts.get("front_m")}
+        results.write_json("started_from.json", started_from)
     outcome = simulation.run()
+    saved = results.path / STATE_AT_FRONT
     results.write_json("run.json", {
         "solver": "sph", "status": outcome.status, "reason": outcome.reason,
         "particle_spacing_m": spacing, "sensor_thicknesses_m": list(sensor_thicknesses),
@@ -59,6 +211,14 @@ def run_flume(case, out_dir, allow_coarse=False, sensor_thicknesses=None, progre
         "particle_steps_per_s": outcome.particle_steps_per_s,
         "fluid_particles_final": int(model.pa.fluid_idx.size),
         "sound_speed_m_s": model.prm.c, "viscosity_max_pa_s": model.prm.viscosity_max,
+        "reservoir_mode": scene.reservoir_mode, "started_from": started_from,
+        "stop_rule": ({"kind": simulation.steady.what, "series": simulation.steady.series.path.stem,
+                       "column": simulation.steady.series.columns[simulation.steady.column],
+                       "window_s": PLATEAU_WINDOW_S, "tolerance": PLATEAU_TOLERANCE,
+                       "check_interval_s": PLATEAU_CHECK_INTERVAL_S, "cap_s": case.run.end_time}
+                      if isinstance(simulation.steady, PlateauCriterion) else
+                      {"kind": "end_time", "cap_s": case.run.end_time}),
         "diagnostics": model.diagnostics()})
     return FlumeRecords(results.path, outcome, spacing, tuple(sensor_thicknesses),
-                        model.diagnostics(), int(model.pa.fluid_idx.size))
+                        model.diagnostics(), int(model.pa.fluid_idx.size),
+                        saved if saved.exists() else None)

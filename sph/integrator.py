@@ -19,6 +19,8 @@ from .interactions import (equation_of_state, extrapolate_boundary_flow,
                            extrapolate_boundary_stress, filter_density, momentum_and_continuity,
                            strain_rate_and_stress, time_step_limits)
 from .neighbours import build_verlet_list, max_displacement_sq
+from .shifting import (SHIFT_FICKIAN_TAYLOR, SHIFT_OFF, apply_shift, concentration_gradient,
+                       shift_displacements)
 
 # The particle arrays, one namedtuple so kernels take one argument.
 Particles = collections.namedtuple("Particles", [
@@ -32,7 +34,8 @@ Parameters = collections.namedtuple("Parameters", [
     "rho0", "c", "h", "gx", "gz", "period", "yield_stress", "consistency", "flow_index",
     "viscosity_max", "density_diffusion", "artificial_viscosity", "time_step_factor",
     "filter_period", "filter_kind", "list_radius", "box_x_min", "box_z_min", "box_x_max",
-    "box_z_max", "dt_min", "viscous_laplacian", "repulsion_radius", "repulsion_strength"])
+    "box_z_max", "dt_min", "viscous_laplacian", "repulsion_radius", "repulsion_strength",
+    "particle_spacing", "shifting", "shifting_coefficient"])
 
 FILTER_NONE, FILTER_SHEPARD, FILTER_MEAN = 0, 1, 2
 
@@ -138,6 +141,20 @@ def _correct(pa, dt):
 
 
 @numba.njit(cache=True)
+def _shift(pa, prm, nbr_start, nbr, dt, grad_x, grad_z, divergence, shift_x, shift_z,
+           rho_grad_x, rho_grad_z):
+    """Particle shifting after the corrector (sph.shifting), fluid only."""
+    concentration_gradient(pa.x, pa.z, pa.mass, pa.rho, nbr_start, nbr, pa.fluid_idx, prm.h,
+                           prm.particle_spacing, prm.period, grad_x, grad_z, divergence,
+                           rho_grad_x, rho_grad_z)
+    shift_displacements(pa.x, pa.z, pa.u, pa.w, pa.mass, pa.rho, pa.kind, nbr_start, nbr,
+                        pa.fluid_idx, prm.h, prm.period, prm.shifting_coefficient, dt, grad_x,
+                        grad_z, divergence, shift_x, shift_z)
+    apply_shift(pa.x, pa.z, pa.rho, pa.fluid_idx, shift_x, shift_z, rho_grad_x, rho_grad_z,
+                prm.shifting == SHIFT_FICKIAN_TAYLOR, prm.period, prm.box_x_min, prm.box_x_max)
+
+
+@numba.njit(cache=True)
 def _first_bad_particle(pa):
     for a in range(pa.fluid_idx.shape[0]):
         i = pa.fluid_idx[a]
@@ -167,6 +184,11 @@ def advance(pa, prm, nbr_start, nbr, pair_factor, time, dt, t_end, max_steps, st
     """
     half_skin_sq = (0.5 * (prm.list_radius - 2.0 * prm.h)) ** 2
     steps_here = 0
+    # shifting scratch, sized here because insertions change the particle count between calls
+    n_shift = pa.x.shape[0] if prm.shifting != SHIFT_OFF else 0
+    grad_x, grad_z = np.zeros(n_shift), np.zeros(n_shift)
+    divergence, shift_x, shift_z = np.zeros(n_shift), np.zeros(n_shift), np.zeros(n_shift)
+    rho_grad_x, rho_grad_z = np.zeros(n_shift), np.zeros(n_shift)
     while time < t_end:
         if steps_here >= max_steps:
             return time, dt, step_count, STATUS_MAX_STEPS, -1, nbr_start, nbr, pair_factor
@@ -187,6 +209,9 @@ def advance(pa, prm, nbr_start, nbr, pair_factor, time, dt, t_end, max_steps, st
             filter_density(pa.x, pa.z, pa.rho, pa.mass, pa.kind, nbr_start, nbr, pa.fluid_idx,
                            prm.h, prm.period, prm.rho0, prm.c, prm.gx, prm.gz,
                            prm.filter_kind == FILTER_SHEPARD, pa.scratch)
+        if prm.shifting != SHIFT_OFF:
+            _shift(pa, prm, nbr_start, nbr, step, grad_x, grad_z, divergence, shift_x, shift_z,
+                   rho_grad_x, rho_grad_z)
         time = time + step if t_end - time - step > 0.0 else t_end
         counters[6] += _capped_count(pa)
         counters[7] += pa.fluid_idx.shape[0]

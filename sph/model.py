@@ -23,6 +23,7 @@ from .interactions import BOUNDARY, FLUID, LIMIT_NAMES
 from .kernel import KERNEL_SUPPORT
 from .neighbours import spatial_order
 from .particles import boundary_rows, build_particles
+from .shifting import SHIFTING_KINDS
 
 FILTER_KINDS = {"none": FILTER_NONE, "shepard": FILTER_SHEPARD, "mean": FILTER_MEAN}
 # Below this many particles a step takes tens of microseconds and waking a second
@@ -149,7 +150,9 @@ class Model:
             dt_min=1e-4 * num.time_step_factor * acoustic,
             viscous_laplacian=num.viscous_operator == "laplacian",
             repulsion_radius=num.wall_repulsion_radius * spacing,
-            repulsion_strength=num.wall_repulsion_strength * c.value**2)
+            repulsion_strength=num.wall_repulsion_strength * c.value**2,
+            particle_spacing=spacing, shifting=SHIFTING_KINDS[num.particle_shifting],
+            shifting_coefficient=num.particle_shifting_coefficient)
         report = NumericsReport(c, eta_max, h, spacing, int(pa.fluid_idx.size),
                                 int(pa.boundary_idx.size))
         model = cls(pa, params, report, ids=np.arange(n))

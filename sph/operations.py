@@ -79,3 +79,80 @@ class Outflow:
         count = model.remove_fluid(out)
         self.removed += count
         return {"removed": count}
+
+
+class InflowBuffer:
+    """The inflow option (physics.md section 1): no reservoir particles; the channel under
+    the gate (`buffer`, a Rectangle from the bed to the gate opening) is a buffer whose
+    fluid is driven at the inflow speed U = discharge / opening height [m/s], and new
+    columns of particles enter at its upstream end so that the injected mass follows
+    discharge [m^2/s] x rho0 x t.
+
+    Every `interval_s` of simulated time (default: the time the buffer fluid takes to
+    move 1/32 spacing: at 1/8 the no-slip channel walls slowed the buffer in between and
+    the injection fell 3 columns behind in 0.4 s at 5 mm; at 1/32 it keeps up) apply()
+    sets u = U, w = 0 on the fluid particles in the buffer and, when the mass owed
+    (discharge rho0 t minus the mass injected so far, the model's inserted_mass) has
+    reached one column (opening / spacing particles) and the column's sites are free
+    (no particle nearer than vacancy_radius spacings), inserts one column at
+    x = buffer.x_min + spacing / 2 with the hydrostatic density of its depth, moving
+    at U. The injected mass thus lags discharge rho0 t by less than one
+    column plus what U moves in one interval (it never drifts: the books are the
+    model's own, which checkpoints carry)."""
+
+    def __init__(self, buffer, particle_spacing, discharge, rho0, sound_speed, gravity_z,
+                 interval_s=None, vacancy_radius=0.95):
+        if not discharge > 0.0:
+            raise ValueError(f"inflow discharge {discharge!r} m^2/s: allowed: > 0")
+        d = particle_spacing
+        nz = int(round(buffer.height / d))
+        if nz < 1 or abs(nz * d - buffer.height) > 1e-6 * d:
+            raise ValueError(f"inflow buffer height {buffer.height:g} m: allowed: a whole number "
+                             f"of particle spacings ({d:g} m)")
+        self.buffer = buffer
+        self.spacing = d
+        self.discharge = float(discharge)
+        self.rho0 = float(rho0)
+        self.velocity = self.discharge / buffer.height
+        self.site_z = buffer.z_min + d * (0.5 + np.arange(nz))
+        self.site_x = np.full(nz, buffer.x_min + 0.5 * d)
+        self.site_density = rho0 + rho0 * (-gravity_z) * (buffer.z_max - self.site_z) \
+            / sound_speed**2
+        self.column_mass = nz * rho0 * d * d
+        self.vacancy_radius = vacancy_radius * d
+        if interval_s is None:
+            interval_s = d / (32.0 * self.velocity)
+        self.schedule = Schedule(interval_s, start_s=interval_s)
+        self.inserted = 0
+
+    def _in_buffer(self, model):
+        fluid = model.pa.fluid_idx
+        x, z = model.pa.x[fluid], model.pa.z[fluid]
+        b = self.buffer
+        return fluid[(x >= b.x_min) & (x < b.x_max) & (z >= b.z_min) & (z < b.z_max)]
+
+    def _drive(self, model):
+        inside = self._in_buffer(model)
+        model.pa.u[inside] = self.velocity
+        model.pa.w[inside] = 0.0
+
+    def owed_mass(self, model):
+        """Mass [kg/m] the buffer still owes at the model's time."""
+        return self.discharge * self.rho0 * model.time_s - model.inserted_mass
+
+    def apply(self, model):
+        count = 0
+        if self.owed_mass(model) >= self.column_mass * (1.0 - 1e-9):
+            fluid = model.pa.fluid_idx
+            x, z = model.pa.x[fluid], model.pa.z[fluid]
+            near = np.abs(x - self.site_x[0]) < self.vacancy_radius
+            free = True
+            if near.any():
+                dx = x[near][:, None] - self.site_x[None, :]
+                dz = z[near][:, None] - self.site_z[None, :]
+                free = bool(np.min(np.hypot(dx, dz)) >= self.vacancy_radius)
+            if free:
+                count = model.insert_fluid(self.site_x, self.site_z, self.site_density)
+                self.inserted += count
+        self._drive(model)
+        return {"inserted": count}

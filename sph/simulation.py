@@ -33,6 +33,11 @@ class SteadyCriterion:
     window_s: float
     min_time_s: float = 0.0
     history: list = field(default_factory=list)
+    status = "steady"
+
+    def describe(self):
+        return (f"watched value changed by less than {self.tolerance:g} over "
+                f"{self.window_s:g} s")
 
     def update(self, time_s, view):
         value = float(self.watch(view))
@@ -70,9 +75,14 @@ class Simulation:
 
     sensors: objects with name, quantities, due(t), sample(view, t);
     solids: the scene's solids (for the wall-penetration check);
-    snapshot_interval_s: 0 for none; steady: an optional SteadyCriterion;
+    snapshot_interval_s: 0 for none; steady: an optional stop criterion (SteadyCriterion,
+    or any object with update(time_s, view), reached(time_s) -> bool, describe() -> str
+    and a status string, e.g. sph.flume_run.PlateauCriterion);
     checkpoint_path: where to checkpoint every checkpoint_interval_s of wall time;
     operations: objects with a schedule and apply(model) (reservoir, outflow).
+    A sensor with average_steps N > 1 (e.g. the wall profile) is fed the model's view
+    after each of the N - 1 steps before its sample instant (sensor.accumulate(view)),
+    which the loop takes one by one.
     """
 
     def __init__(self, model, results, sensors, end_time_s, solids=(), snapshot_interval_s=0.0,
@@ -104,6 +114,28 @@ class Simulation:
             times.append(self.snapshots.next_time())
         return min(t for t in times if t > self.model.time_s - 1e-12) if times else self.end_time_s
 
+    def _advance(self, target):
+        """Advance the model to target [s]; single steps (and accumulate) over the last
+        steps before the sample instant of a step-averaging sensor."""
+        model = self.model
+        averaging = [s for s in self.sensors if getattr(s, "average_steps", 1) > 1
+                     and abs(s.schedule.next_time() - target) < 1e-12]
+        if not averaging:
+            model.advance_to(target)
+            return
+        steps = max(s.average_steps for s in averaging)
+        lead = target - (steps - 1) * model.dt
+        if lead > model.time_s + 1e-12:
+            model.advance_to(lead)
+        while model.time_s < target - 1e-12:
+            # the last step lands on target rather than leaving a sliver
+            t_next = target if target - model.time_s < 1.05 * model.dt else model.time_s + model.dt
+            model.advance_to(t_next, max_steps=1)
+            if model.time_s < target - 1e-12:
+                view = model.view()
+                for sensor in averaging:
+                    sensor.accumulate(view)
+
     def _record(self):
         model = self.model
         t = model.time_s
@@ -133,12 +165,46 @@ class Simulation:
                 series.restore(frame[frame["time_s"] <= t + 1e-12].to_numpy().tolist())
         schedules = [sensor.schedule for sensor in self.sensors]
         schedules += [operation.schedule for operation in self.operations]
+        if getattr(self.steady, "schedule", None) is not None:
+            schedules.append(self.steady.schedule)
         if self.snapshots is not None:
             schedules.append(self.snapshots)
             self.snapshot_index = int(math.floor(t / self.snapshots.interval_s + 1e-9)) + 1
         for schedule in schedules:
             schedule.due(t)
         self.resumed = True
+
+    def start_from(self, state_path, new_solids=(), earlier_series_folder=None, series_names=()):
+        """Begin from another run's saved state (sph.simulation.graft_fluid_state: its fluid
+        particles and clocks in this model's walls) instead of t = 0; every schedule moves
+        past the state's time. new_solids: this run's solids that the state's run did not
+        have (the obstacle), where no fluid may be yet. series_names: the series whose
+        sensor is the same in both runs (e.g. the surge front), copied from
+        earlier_series_folder/sensors up to that time so that they cover the whole run;
+        the others begin at the state's time."""
+        graft_fluid_state(self.model, state_path, new_solids)
+        t = self.model.time_s
+        import pandas as pd
+
+        for name in series_names:
+            path = None if earlier_series_folder is None else \
+                earlier_series_folder / "sensors" / f"{name}.csv"
+            if name in self.results.series and path is not None and path.exists():
+                frame = pd.read_csv(path)
+                if list(frame.columns) == self.results.series[name].columns:
+                    self.results.series[name].restore(
+                        frame[frame["time_s"] <= t + 1e-12].to_numpy().tolist())
+        schedules = [sensor.schedule for sensor in self.sensors]
+        schedules += [operation.schedule for operation in self.operations]
+        if getattr(self.steady, "schedule", None) is not None:
+            schedules.append(self.steady.schedule)
+        if self.snapshots is not None:
+            schedules.append(self.snapshots)
+            self.snapshot_index = int(math.floor(t / self.snapshots.interval_s + 1e-9)) + 1
+        for schedule in schedules:
+            schedule.due(t)
+        self.resumed = True
+        return t
 
     def run(self):
         """Run to the end (or the steady criterion). Raises BlowUp after saving what it has."""
@@ -156,7 +222,7 @@ class Simulation:
                 self._record()
             while model.time_s < self.end_time_s - 1e-12:
                 target = self._next_stop()
-                model.advance_to(target)
+                self._advance(target)
                 for operation in self.operations:
                     if operation.schedule.due(model.time_s):
                         operation.apply(model)
@@ -175,11 +241,11 @@ class Simulation:
                                     f"{(model.step_count - start_steps) / max(wall, 1e-9):.0f} steps/s")
                 bar.refresh()
                 if self.steady is not None:
-                    self.steady.update(model.time_s, view if view is not None else model.view())
+                    if view is None and getattr(self.steady, "needs_view", True):
+                        view = model.view()
+                    self.steady.update(model.time_s, view)
                     if self.steady.reached(model.time_s):
-                        status, reason = "steady", (
-                            f"watched value changed by less than {self.steady.tolerance:g} over "
-                            f"{self.steady.window_s:g} s")
+                        status, reason = self.steady.status, self.steady.describe()
                         break
                 if time.time() - last_checkpoint > self.checkpoint_interval_s:
                     # a killed run keeps its series up to the last flush
@@ -239,6 +305,8 @@ def save_checkpoint(path, model):
     arrays = {f"pa_{name}": getattr(model.pa, name) for name in model.pa._fields}
     arrays.update(nbr_start=model.nbr_start, nbr=model.nbr, pair_factor=model.pair_factor,
                   ids=model.ids, counters=model.counters,
+                  numerics=np.array([model.prm.c, model.prm.viscosity_max,
+                                     model.report.particle_spacing]),
                   clocks=np.array([model.time_s, model.dt, model.step_count,
                                    model.max_density_deviation, model.builds_at_reorder,
                                    model.initial_fluid_mass, model.inserted_mass,
@@ -265,4 +333,84 @@ def load_checkpoint(path, model):
         float(clocks[5]), float(clocks[6]), float(clocks[7]))
     if not math.isfinite(model.dt):
         raise ValueError(f"checkpoint {path}: time step is not finite")
+    return model
+
+
+# fields re-evaluated from positions when a state is grafted: the rest are the state's own
+_STATE_FIELDS_RECOMPUTED = ("x_ref", "z_ref")
+
+
+def graft_fluid_state(model, path, new_solids=()):
+    """Replace a model's fluid by the fluid of another run's checkpoint (same spacing and
+    material; the walls, e.g. an added obstacle, stay this model's), with that run's
+    clocks and mass books. Refuses a state with a fluid particle inside, or within half
+    a spacing of, one of `new_solids` (the walls the state's run did not have: the
+    obstacle must go where no fluid is yet).
+
+    When the state was written at another speed of sound, the densities are rescaled to
+    keep each particle's pressure (rho - rho0 = p / c^2) and the rates are re-evaluated;
+    otherwise the state's rates are kept, so that a run with walls the fluid has not
+    reached continues as the run that wrote the state would have."""
+    from .interactions import BOUNDARY, FLUID
+    from .model import PER_PARTICLE_FIELDS
+
+    data = np.load(path)
+    spacing = model.report.particle_spacing
+    numerics = data["numerics"] if "numerics" in data.files else None
+    if numerics is not None and abs(numerics[2] - spacing) > 1e-12 * spacing:
+        raise ValueError(f"state {path}: particle spacing {numerics[2]:g} m, this run's is "
+                         f"{spacing:g} m; allowed: the same spacing")
+    kind = data["pa_kind"]
+    fluid = kind == FLUID
+    fx, fz = data["pa_x"][fluid], data["pa_z"][fluid]
+    for solid in new_solids:
+        inside = solid.shape.contains(fx, fz, margin=-0.5 * spacing)
+        if inside.any():
+            k = int(np.flatnonzero(inside)[0])
+            raise ValueError(
+                f"state {path}: fluid particle at x = {fx[k]:.4g} m, z = {fz[k]:.4g} m lies in "
+                f"or within half a spacing of solid '{solid.name}'; allowed: a state taken "
+                f"before the flow reaches it")
+    pa = model.pa
+    walls = pa.kind == BOUNDARY
+    fields = {}
+    for name in PER_PARTICLE_FIELDS:
+        fields[name] = np.concatenate([data[f"pa_{name}"][fluid], getattr(pa, name)[walls]])
+    n_fluid = int(fluid.sum())
+    old_ids = data["ids"][fluid]
+    start = int(old_ids.max()) + 1 if old_ids.size else 0
+    ids = np.concatenate([old_ids, start + np.arange(int(walls.sum()))])
+    same_numerics = numerics is not None and numerics[0] == model.prm.c and (
+        numerics[1] == model.prm.viscosity_max)
+    if numerics is not None and numerics[0] != model.prm.c:
+        rho0 = model.prm.rho0
+        fields["rho"][:n_fluid] = rho0 + (fields["rho"][:n_fluid] - rho0) * (
+            numerics[0] / model.prm.c) ** 2
+    kept = {name: fields[name][:n_fluid].copy() for name in PER_PARTICLE_FIELDS
+            if name not in _STATE_FIELDS_RECOMPUTED}
+    kinds = fields["kind"]
+    model.pa = type(pa)(**fields, fluid_idx=np.flatnonzero(kinds == FLUID),
+                        boundary_idx=np.flatnonzero(kinds == BOUNDARY))
+    model.ids = ids
+    clocks = data["clocks"]
+    model.time_s, model.dt = float(clocks[0]), float(clocks[1])
+    model.step_count, model.max_density_deviation = int(clocks[2]), float(clocks[3])
+    model.initial_fluid_mass, model.inserted_mass, model.removed_mass = (
+        float(clocks[5]), float(clocks[6]), float(clocks[7]))
+    model.counters = data["counters"].copy()
+    model.reorder()  # list and wall values (extrapolated from the fluid) for the new walls
+    model.builds_at_reorder = int(model.counters[5])
+    if same_numerics:
+        # the fluid's own rates from the state (the walls it touches are the same)
+        order = np.argsort(old_ids)
+        position = order[np.searchsorted(old_ids, model.ids[model.pa.fluid_idx], sorter=order)]
+        for name, values in kept.items():
+            getattr(model.pa, name)[model.pa.fluid_idx] = values[position]
+    else:
+        from .integrator import COUNTER_NAMES, next_time_step
+
+        model.dt = next_time_step(model.pa, model.prm, np.zeros(len(COUNTER_NAMES),
+                                                                dtype=np.int64))
+    if not math.isfinite(model.dt):
+        raise ValueError(f"state {path}: time step is not finite")
     return model

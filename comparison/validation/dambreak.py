@@ -85,8 +85,13 @@ SUMMARY_KEYS = ["status", "particle_spacing_m", "sound_speed_m_s", "covered_time
                 "h1_rms_error_m", "h2_rms_error_m", "h1_top_rms_error_m", "h2_top_rms_error_m",
                 "p_rms_error_pa", "p_wall_rms_error_pa", "first_impact_time_star_sim",
                 "first_impact_time_star_exp", "p_first_peak_pa", "p_first_peak_exp_pa",
-                "p_noise_peak_to_peak_pa", "particles", "steps", "wall_time_s",
-                "particle_steps_per_s"]
+                "p_noise_peak_to_peak_pa", "p_noise_peak_to_peak_filtered_pa", "particle_shifting",
+                "particles", "steps", "wall_time_s", "particle_steps_per_s"]
+# what the sound-speed study keeps of each run
+STUDY_KEYS = ("status", "sound_speed_m_s", "first_impact_time_star_sim", "p_first_peak_pa",
+              "p_first_peak_time_star", "p_first_peak_raw_pa", "p_noise_peak_to_peak_pa",
+              "p_noise_peak_to_peak_filtered_pa", "p_plateau_pa", "p_rms_error_pa",
+              "h1_rms_error_m", "h2_rms_error_m", "covered_time_star", "steps", "wall_time_s")
 
 
 @dataclass(frozen=True)
@@ -296,12 +301,16 @@ def analyse(case, t, columns):
 
 
 def run_dambreak(case, out_dir, allow_coarse=False, progress=True, snapshots=True,
-                 stop_at_penetration=True):
+                 stop_at_penetration=True, study_sound_speeds=()):
     """Run the dam break, compare with Zhou et al. (1999), write the results folder.
 
     stop_at_penetration: the run loop's check, which stops the run at the first fluid
     particle more than half a spacing inside a wall; False lets the run go on and
-    counts such particles (PenetrationSensor: wall_penetrations_max in the summary)."""
+    counts such particles (PenetrationSensor: wall_penetrations_max in the summary).
+    study_sound_speeds: further speeds of sound c [m/s]; the case is run again at each
+    (sub-folder sound_speed_<c>, no snapshots) and the summary's `sound_speed_study`
+    lists the first rise, first peak, noise and errors of every run, this one included,
+    by increasing c."""
     out_dir = Path(out_dir)
     build_started = time.time()
     model, results = start_run(case, out_dir, allow_coarse)
@@ -340,6 +349,8 @@ def run_dambreak(case, out_dir, allow_coarse=False, progress=True, snapshots=Tru
         "artificial_viscosity": case.sph.artificial_viscosity,
         "density_diffusion": case.sph.density_diffusion,
         "density_filter": f"{case.sph.density_filter} every {case.sph.density_filter_period} steps",
+        "particle_shifting": case.sph.particle_shifting,
+        "particle_shifting_coefficient": case.sph.particle_shifting_coefficient,
         "raw_clock_offset_s": RAW_CLOCK_OFFSET_S,
         **figures,
         "stop_at_penetration": stop_at_penetration,
@@ -357,8 +368,25 @@ def run_dambreak(case, out_dir, allow_coarse=False, progress=True, snapshots=Tru
     _write_series(out_dir, t, t_star, columns)
     _write_experiment(out_dir, experiment(scene.column_height))
     _plot_all(out_dir, case, t_star, columns, summary)
+    if study_sound_speeds:
+        summary["sound_speed_study"] = sound_speed_study(
+            case, out_dir, summary, study_sound_speeds, allow_coarse, progress,
+            stop_at_penetration)
     results.write_summary(summary)
     return DambreakResult(summary, dict(columns, time_s=t, time_star=t_star))
+
+
+def sound_speed_study(case, out_dir, summary, sound_speeds, allow_coarse, progress,
+                      stop_at_penetration):
+    """The case again at each speed of sound [m/s]: STUDY_KEYS of each run and of the
+    given one (`summary`), by increasing c."""
+    rows = [{key: summary.get(key) for key in STUDY_KEYS}]
+    for c in sound_speeds:
+        sub = run_dambreak(case.with_sph(sound_speed=float(c)),
+                           Path(out_dir) / f"sound_speed_{float(c):g}", allow_coarse, progress,
+                           snapshots=False, stop_at_penetration=stop_at_penetration)
+        rows.append({key: sub.summary.get(key) for key in STUDY_KEYS})
+    return sorted(rows, key=lambda row: row["sound_speed_m_s"])
 
 
 def _write_series(out_dir, t, t_star, columns):

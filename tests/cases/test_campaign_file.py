@@ -2,7 +2,8 @@
 import pytest
 
 from cases import CaseError
-from cases.campaign import campaign_from_dict, is_prime, load_campaign, primes_from
+from cases.campaign import campaign_from_dict, load_campaign
+from cases.seeds import ensemble_seeds, is_prime
 
 pytestmark = pytest.mark.unit
 
@@ -35,7 +36,7 @@ def test_grain_seeds_are_distinct_primes_above_the_case_seed():
     seeds = [c.case.dem.seed for c in campaign.cases]
     assert [c.ensemble_member for c in campaign.cases] == [1, 2, 3]
     assert len(set(seeds)) == 3 and all(is_prime(s) and s > 10000 for s in seeds)
-    assert seeds == primes_from(seeds[0], 3)
+    assert seeds == ensemble_seeds(seeds[0], 3)  # members a stride apart: disjoint deck seeds
 
 
 @pytest.mark.parametrize("group, message", [

@@ -237,7 +237,9 @@ def test_flume_inflow_without_discharge_is_refused():
     with pytest.raises(CaseError, match=r"scene\.inflow_discharge_m2_s: missing"):
         Flume(**FLUME_SCENE, reservoir_mode="inflow")
     scene = Flume(**FLUME_SCENE, reservoir_mode="inflow", inflow_discharge=0.01)
-    assert scene.fluid_blocks() == ()  # inflow: no initial reservoir block
+    # inflow: no reservoir block; only the buffer under the gate wall, initially full
+    assert [b.name for b in scene.fluid_blocks()] == ["inflow-buffer"]
+    assert scene.fluid_blocks()[0].shape == scene.inflow_buffer()
 
 
 def test_flume_checks_from_toml():

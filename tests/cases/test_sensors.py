@@ -144,7 +144,7 @@ def test_profile_bins_by_hand():
     box = Rectangle(0.0, 0.02, 0.0, 0.04)  # four bins 1 cm high
     sensor = ProfileSensor("profile", box, bins=4, interval_s=0.1)
     assert sensor.bin_centres == pytest.approx([0.005, 0.015, 0.025, 0.035], abs=1e-15)
-    assert len(sensor.quantities) == 12
+    assert len(sensor.quantities) == 12 + 1  # u, p, count per bin, and steps averaged
     # bin 0: two particles; bin 1: none; bin 2: three; bin 3: one; two outside the box
     x = [0.001, 0.019, 0.01, 0.01, 0.01, 0.005, 0.025, 0.01]
     z = [0.001, 0.009, 0.021, 0.025, 0.029, 0.0399, 0.02, 0.04]
@@ -170,3 +170,57 @@ def test_profile_of_a_linear_velocity_field():
     for k, centre in enumerate(sensor.bin_centres):
         assert out[f"count_{k}"] == 100
         assert out[f"u_{k}_m_s"] == pytest.approx(2.0 * centre, rel=1e-12)
+
+
+# Profile step averages ---------------------------------------------------------------------
+
+def test_profile_averages_the_last_steps_particle_weighted():
+    box = Rectangle(0.0, 2 * D, 0.0, 4 * D)
+    sensor = ProfileSensor("p", box, 2, 1e-3, average_steps=3)
+    # three steps: bin 0 holds 1, 2, 1 particles at pressures 10, (20, 40), 30 Pa; an older
+    # step (pressure 1000) has dropped out of the 3-step window
+    steps = [view_of([D], [D], pressure=[1000.0]),
+             view_of([D], [D], pressure=[10.0]),
+             view_of([D, D], [D, 0.5 * D], pressure=[20.0, 40.0])]
+    for view in steps:
+        sensor.accumulate(view)
+    out = sensor.sample(view_of([D, D], [D, 3 * D], pressure=[30.0, 7.0], u=[1.0, 2.0]), 0.0)
+    assert out["steps"] == 3
+    assert out["pressure_0_pa"] == pytest.approx((10 + 20 + 40 + 30) / 4)
+    assert out["count_0"] == pytest.approx(4 / 3)
+    # bin 1 only had a particle at the sample instant
+    assert out["pressure_1_pa"] == pytest.approx(7.0) and out["u_1_m_s"] == pytest.approx(2.0)
+    # the buffer is emptied: the next sample without accumulation is an instant
+    again = sensor.sample(view_of([D], [D], pressure=[5.0]), 1e-3)
+    assert again["steps"] == 1 and again["pressure_0_pa"] == 5.0
+    assert math.isnan(again["pressure_1_pa"])
+
+
+# Flume sensor placement and free surface ---------------------------------------------------
+
+def test_wall_boxes_of_a_low_wall_overlap_and_lie_against_the_face():
+    from cases import load_case
+
+    scene = load_case("mud_flume").with_scene(obstacle_height=0.015).scene
+    boxes = scene.wall_sensor_boxes(0.01)
+    assert boxes["global"].z_max == pytest.approx(0.015)
+    assert (boxes["foot"].z_min, boxes["foot"].z_max) == pytest.approx((0.0, 0.01))
+    assert (boxes["top"].z_min, boxes["top"].z_max) == pytest.approx((0.005, 0.015))
+    assert (boxes["centre"].z_min, boxes["centre"].z_max) == pytest.approx((0.0025, 0.0125))
+    for box in boxes.values():
+        assert box.x_max == scene.obstacle_position and box.width == pytest.approx(0.01)
+
+
+def test_free_surface_of_a_sloping_lattice_block():
+    from cases.sensors import FreeSurfaceSensor
+
+    # columns 3, 4, ..., 1 particles high (one per spacing along x from x = 0.5 D)
+    xs, zs = [], []
+    for k, height in enumerate([3, 3, 2, 2, 1]):
+        for j in range(height):
+            xs.append((k + 0.5) * D)
+            zs.append((j + 0.5) * D)
+    sensor = FreeSurfaceSensor("fs", 0.5 * D, 4.5 * D, D, D, 0.01)
+    out = sensor.sample(view_of(xs, zs), 0.0)
+    assert [out[f"thickness_{k}_m"] for k in range(5)] == pytest.approx(
+        [3 * D, 3 * D, 2 * D, 2 * D, 1 * D], rel=1e-12)

@@ -98,7 +98,7 @@ def test_killed_campaign_resumes_without_rerunning_the_finished_case(tmp_path):
     assert set(on_disk["case_id"]) == {first.case_id, second.case_id}
     # the estimate now uses the rates this campaign measured, and nothing is pending
     cost = estimate(campaign, out)
-    assert cost["pending"] == 0 and cost["rates"]["source"] == "measured in this campaign"
+    assert cost["pending"] == 0 and cost["rates"]["source"] == "SPH measured in this campaign, DEM nominal"
 
 
 def test_failing_case_is_recorded_and_the_others_run(tmp_path):

@@ -2,7 +2,7 @@
 import numpy as np
 import pytest
 
-from comparison.measure import (centre_of_pressure, dead_zone_length, impulse, lowpass,
+from comparison.measure import (REGIME_WINDOW_S, centre_of_pressure, regime_of, dead_zone_length, impulse, lowpass,
                                 pressure_signals, quasi_steady_window)
 
 pytestmark = pytest.mark.unit
@@ -52,3 +52,27 @@ def test_centre_of_pressure_and_impulse():
     assert z_cp == pytest.approx(0.01, rel=0.02)
     t = np.linspace(0.0, 1.0, 1001)
     assert impulse(t, np.full(t.size, 2.0), 0.2, 0.1) == pytest.approx(0.2, rel=1e-9)
+
+
+def _impact_series(spike_pa, spike_width_s, plateau_pa=400.0):
+    """A wall pressure rising over 0.3 s to plateau_pa after impact at t = 0.1 s, with a
+    Gaussian spike of height spike_pa and width spike_width_s at the impact."""
+    t = np.arange(0.0, 1.0, 0.001)
+    ramp = plateau_pa * np.clip((t - 0.1) / 0.3, 0.0, 1.0)
+    spike = spike_pa * np.exp(-0.5 * ((t - 0.105) / spike_width_s) ** 2)
+    return t, ramp + spike
+
+
+def test_acoustic_ringing_at_impact_is_not_a_jet_but_a_broad_peak_is():
+    plateau = 400.0
+    # a 2 ms spike three times the plateau: the 20 ms filter brings it below the plateau
+    t, p = _impact_series(3 * plateau, 0.002)
+    regime, peak = regime_of(t, p, 0.1, plateau)
+    assert regime == "dead-zone"
+    # its filtered height: area / window (the spike is narrow next to the window)
+    assert peak == pytest.approx(3 * plateau * 0.002 * np.sqrt(2 * np.pi) / REGIME_WINDOW_S
+                                 + plateau * 0.015 / 0.3, rel=0.15)
+    # a 30 ms wide impact twice the plateau survives the filter: the inertial regime
+    t, p = _impact_series(2 * plateau, 0.03)
+    assert regime_of(t, p, 0.1, plateau)[0] == "jet"
+    assert regime_of(t, p, float("nan"), plateau)[0] == "dead-zone"

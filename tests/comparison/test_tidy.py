@@ -48,17 +48,14 @@ def test_grain_quantities_use_bulk_density_k_and_mu_of_i():
                "froude_depth_averaged": froude, "obstacle_height_m": 0.012,
                "p_max_pa": {"global": 300.0}, "volume_fraction": 0.55}
     q = comparison_quantities(summary, case)
-    theta_min, theta_max, i0, _ = grain_friction(case.material)
+    theta_min, _, _, source = grain_friction(case.material)
     rho = 0.55 * case.material.particle_density
     k = (1 + math.sin(math.radians(theta_min)) ** 2) / (1 - math.sin(math.radians(theta_min)) ** 2)
+    assert source == "calibrated"  # the shipped material carries its stored fit
     assert q["bulk_density_kg_m3"] == pytest.approx(rho)
     assert q["earth_pressure_coefficient"] == pytest.approx(k, rel=1e-12)
     assert q["p_kin_pa"] == pytest.approx(1.25 * rho * u**2 / 2, rel=1e-12)
     assert q["p_g_pa"] == pytest.approx(k * rho * G * h * math.cos(theta) / 2, rel=1e-12)
-    inertial = 2.5 * froude * case.material.mean_diameter / h
-    mu = math.tan(math.radians(theta_min)) + (math.tan(math.radians(theta_max))
-                                              - math.tan(math.radians(theta_min))) / (1 + i0 / inertial)
-    assert q["reynolds"] == pytest.approx(froude**2 / mu, rel=1e-10)
     assert q["granular_dead_zone_length_m"] == pytest.approx(
         0.012 / math.tan(theta - math.radians(theta_min)), rel=1e-12)
     # no recorded volume fraction: the stated default

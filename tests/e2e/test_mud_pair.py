@@ -40,6 +40,15 @@ def test_coarse_mud_pair(tmp_path):
     assert abs(summary["obstacle_height_requested_m"] * 0.86
                - summary["flow_thickness_m"]) < 1e-9
     assert abs(summary["diagnostics"]["mass_balance_error_kg_per_m"]) < 1e-9
+    # the obstacle run began from the undisturbed run's saved state and ran until the
+    # plateau held or to the end time
+    obstacle_run = json.loads((tmp_path / "pair" / "obstacle" / "run.json").read_text())
+    state = json.loads((tmp_path / "pair" / "undisturbed" / "state_at_front.npz.json").read_text())
+    assert summary["started_from_s"] == obstacle_run["started_from"]["time_s"] == state["time_s"]
+    assert state["front_m"] >= 0.8 - 0.2
+    assert obstacle_run["status"] in ("plateau", "finished")
+    profile = (tmp_path / "pair" / "obstacle" / "sensors" / "wall_profile.csv").read_text()
+    assert ",steps" in profile.splitlines()[0]
     for run in ("undisturbed", "obstacle"):
         folder = tmp_path / "pair" / run
         assert (folder / "summary.json").exists() and (folder / "case.toml").exists()

@@ -12,7 +12,11 @@ experiments: 12.0-12.6 % rms (max 20 %) against Martin & Moyce and 13.9-14.5 %
 (max 22 %) against Koshizuka & Oka, the known gap between these simulations and
 the measurements (the numerical references show it too: MPS is 19 % ahead of the
 Koshizuka & Oka experiment at T = 2.5). 40 across gives the same (12.7 %, 14.5 %;
-MPS 1.3 %, VOF 1.5 %, before the clamp).
+MPS 1.3 %, VOF 1.5 %, before the clamp). Fickian particle shifting (sph.shifting,
+A = 2; not the collapse case's default) changes little: 11.4 % and 12.8 % against the
+experiments, MPS 1.4 %, VOF 2.6 % (20 across). Neither physics.md nor the data's
+SOURCE.md prescribes a time shift for the experiments' gate-removal lag, so none is
+applied.
 The issue's 5 % target against the experiments is not met:
 test_front_within_5_percent_of_the_experiments is an expected failure (strict, so
 it reports when it starts passing), and the bounds below only guard the measured

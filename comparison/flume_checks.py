@@ -1,0 +1,275 @@
+"""Measured checks of the mud-flume method (issue: the mud flume), each printing its
+figures and writing them to OUT/<check>.json:
+
+  python -m comparison.flume_checks restart  [--spacing M] [--slope DEG] [--out DIR]
+      the pair with the obstacle run restarted from the undisturbed state (front 0.2 m
+      upstream of the obstacle) against the same obstacle run from t = 0: P_peak,
+      P_plateau, impact time, the filtered global pressure's max and rms difference,
+      wall time and particle-steps of either obstacle run.
+  python -m comparison.flume_checks inflow   [--spacing M] [--slope DEG] [--out DIR]
+      the constant-head reservoir pair (the restart check's, run if missing) against the
+      inflow-buffer pair at the reservoir's measured discharge: front velocity, h,
+      P_max, P_peak, P_plateau, and the wall time of each run.
+  python -m comparison.flume_checks settings [--spacing M] [--slope DEG] [--out DIR]
+      from one state of the obstacle run shortly before impact (front 0.03 m upstream),
+      0.3 s at our numerics (c and eta_max derived) and at the study's (c = 150 m/s,
+      eta_max = 1000 Pa s), plus each of the two changes alone, and ours perturbed at
+      round-off (c x (1 + 1e-9)) for the scatter of one realization: the filtered global
+      pressure's max and rms relative difference, P_peak, plateau, wall times.
+
+Relative differences of filtered pressures (stated once): over the common time range
+after impact, max |p_a - p_b| / P_peak(a) and rms(p_a - p_b) / rms(p_a). The
+mean after the peak window: the filtered global pressure's mean from impact +
+PEAK_WINDOW_S (0.1 s) to the record's end (in the 0.3 s settings window the summary's
+plateau, the last quarter after impact, is only 0.07 s long). The
+"filtered noise" of a record: the rms of its 5 ms-filtered global pressure about a 50
+ms moving average over its plateau window (the last PLATEAU_WINDOW_S), i.e. what the
+5 ms filter leaves of the turbulence-free but particle-noisy signal.
+All runs single-threaded unless --threads says otherwise; wall times are of this
+machine and its load at the time.
+"""
+import argparse
+import json
+import math
+import sys
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+
+from cases import load_case
+from cases.flume_sensors import PLATEAU_WINDOW_S, lowpass, wall_sensor_name
+from cases.results import atomic_write_json
+
+from .measure import PEAK_WINDOW_S, pressure_signals
+from .pair import RESTART_UPSTREAM_M, run_pair
+
+NOISE_AVERAGE_S = 0.05
+SETTINGS_LEAD_M = 0.03
+SETTINGS_WINDOW_S = 0.3
+STUDY_SOUND_SPEED_M_S = 150.0
+STUDY_VISCOSITY_MAX_PA_S = 1000.0
+
+
+def base_case(spacing, slope_deg, end_time=2.0):
+    return load_case("mud_flume").with_scene(slope_deg=slope_deg).with_sph(
+        particle_spacing=spacing).with_run(end_time=end_time, snapshot_interval=0.5)
+
+
+def global_record(folder):
+    """(time [s], raw global wall pressure [Pa], filtered, signals) of a run folder."""
+    folder = Path(folder)
+    run = json.loads((folder / "run.json").read_text())
+    name = wall_sensor_name("global", run["sensor_thicknesses_m"][0], run["particle_spacing_m"])
+    frame = pd.read_csv(folder / "sensors" / f"{name}.csv")
+    t, p = frame["time_s"].to_numpy(), frame["pressure_pa"].to_numpy()
+    signals, filtered = pressure_signals(t, p)
+    return t, p, filtered, signals
+
+
+def filtered_noise(t, filtered):
+    """rms [Pa] of the filtered signal about its NOISE_AVERAGE_S moving average over the
+    last PLATEAU_WINDOW_S of the record."""
+    smooth = lowpass(t, filtered, NOISE_AVERAGE_S)
+    last = t >= t[-1] - PLATEAU_WINDOW_S
+    return float(np.sqrt(np.mean((filtered[last] - smooth[last]) ** 2)))
+
+
+def record_difference(folder_a, folder_b):
+    """Relative differences of two runs' filtered global pressures (module docstring)."""
+    ta, _, fa, sa = global_record(folder_a)
+    tb, _, fb, sb = global_record(folder_b)
+    start = np.nanmin([sa["impact_time_s"], sb["impact_time_s"]])
+    end = min(ta[-1], tb[-1])
+    keep = (ta >= start) & (ta <= end)
+    pb = np.interp(ta[keep], tb, fb)
+    diff = fa[keep] - pb
+    return {"window_s": [float(start), float(end)],
+            "max_relative": float(np.max(np.abs(diff)) / sa["p_peak_pa"]),
+            "rms_relative": float(np.sqrt(np.mean(diff**2)) / np.sqrt(np.mean(fa[keep] ** 2)))}
+
+
+def _signals_row(folder):
+    t, _, filtered, s = global_record(folder)
+    run = json.loads((Path(folder) / "run.json").read_text())
+    after = t >= s["impact_time_s"] + PEAK_WINDOW_S
+    return {"p_peak_pa": s["p_peak_pa"], "p_peak_time_s": s["p_peak_time_s"],
+            "p_mean_after_peak_window_pa": float(filtered[after].mean()) if after.any()
+            else float("nan"),
+            "p_plateau_pa": s["p_plateau_pa"], "p_max_pa": s["p_max_pa"],
+            "impact_time_s": s["impact_time_s"], "filtered_noise_pa": filtered_noise(t, filtered),
+            "simulated_time_s": run["simulated_time_s"], "started_from_s":
+            (run.get("started_from") or {}).get("time_s", 0.0), "wall_time_s": run["wall_time_s"],
+            "particle_steps": run["particle_steps"], "steps": run["steps"], "reason": run["reason"],
+            "sound_speed_m_s": run["sound_speed_m_s"],
+            "viscosity_max_pa_s": run["viscosity_max_pa_s"]}
+
+
+def _solver(threads, **fixed):
+    from sph.flume_run import run_flume
+
+    def run_solver(c, out_dir, save_state_at_front_m=None, start_from=None):
+        return run_flume(c, out_dir, progress=False, threads=threads,
+                         save_state_at_front_m=save_state_at_front_m, start_from=start_from,
+                         **fixed)
+    return run_solver
+
+
+def _pair(case, folder, threads):
+    if not (folder / "summary.json").exists():
+        run_pair(case, folder, _solver(threads))
+    return json.loads((folder / "summary.json").read_text())
+
+
+def check_restart(spacing, slope_deg, out, threads=1, end_time=2.0):
+    from sph.flume_run import run_flume
+
+    case = base_case(spacing, slope_deg, end_time)
+    pair_dir = out / "reservoir_pair"
+    summary = _pair(case, pair_dir, threads)
+    obstacle_case = load_case(pair_dir / "obstacle" / "case.toml")
+    full_dir = out / "obstacle_from_t0"
+    if not (full_dir / "run.json").exists():
+        run_flume(obstacle_case, full_dir, progress=False, threads=threads)
+    restarted, full = _signals_row(pair_dir / "obstacle"), _signals_row(full_dir)
+    result = {"spacing_m": spacing, "slope_deg": slope_deg,
+              "restart_upstream_m": RESTART_UPSTREAM_M,
+              "obstacle_height_m": summary["obstacle_height_m"],
+              "restarted": restarted, "from_t0": full,
+              "difference": record_difference(full_dir, pair_dir / "obstacle")}
+    for key in ("p_peak_pa", "p_plateau_pa"):
+        result["difference"][key + "_relative"] = restarted[key] / full[key] - 1.0
+    result["difference"]["impact_time_s"] = restarted["impact_time_s"] - full["impact_time_s"]
+    result["difference"]["p_peak_time_s"] = restarted["p_peak_time_s"] - full["p_peak_time_s"]
+    result["wall_time_saved_fraction"] = 1.0 - restarted["wall_time_s"] / full["wall_time_s"]
+    result["particle_steps_saved_fraction"] = 1.0 - restarted["particle_steps"] / \
+        full["particle_steps"]
+    atomic_write_json(out / "restart.json", result)
+    return result
+
+
+def check_inflow(spacing, slope_deg, out, threads=1, end_time=2.0):
+    case = base_case(spacing, slope_deg, end_time)
+    reservoir_dir = out / "reservoir_pair"
+    _pair(case, reservoir_dir, threads)
+    undisturbed = json.loads((reservoir_dir / "undisturbed" / "summary.json").read_text())
+    # the discharge of the quasi-steady body at the obstacle position, h u: the
+    # reservoir's inserted-mass rate over the same window is larger by what the
+    # reservoir (its pile-up at the gate wall) and the layer still store
+    discharge = undisturbed["flow_thickness_m"] * undisturbed["depth_averaged_velocity_m_s"]
+    if not (math.isfinite(discharge) and discharge > 0):
+        raise RuntimeError(f"{reservoir_dir}: no measured discharge ({discharge!r})")
+    inflow = case.with_scene(reservoir_mode="inflow", inflow_discharge=float(discharge))
+    inflow_dir = out / "inflow_pair"
+    _pair(inflow, inflow_dir, threads)
+    rows = {}
+    for name, folder in (("reservoir", reservoir_dir), ("inflow", inflow_dir)):
+        free = json.loads((folder / "undisturbed" / "summary.json").read_text())
+        obstacle = json.loads((folder / "obstacle" / "summary.json").read_text())
+        runs = [json.loads((folder / r / "run.json").read_text())
+                for r in ("undisturbed", "obstacle")]
+        rows[name] = {"front_velocity_m_s": free["front_velocity_m_s"],
+                      "flow_thickness_m": free["flow_thickness_m"],
+                      "depth_averaged_velocity_m_s": free["depth_averaged_velocity_m_s"],
+                      "inserted_discharge_m2_s": free["inflow_discharge_m2_s"],
+                      "probe_discharge_m2_s": free["flow_thickness_m"] *
+                      free["depth_averaged_velocity_m_s"],
+                      "arrival_time_s": free["arrival_time_s"],
+                      "obstacle_height_m": obstacle["obstacle_height_m"],
+                      "p_max_global_pa": obstacle["p_max_pa"]["global"],
+                      "p_peak_pa": obstacle["p_peak_pa"], "p_plateau_pa": obstacle["p_plateau_pa"],
+                      "undisturbed_wall_time_s": runs[0]["wall_time_s"],
+                      "undisturbed_particle_steps": runs[0]["particle_steps"],
+                      "undisturbed_fluid_particles_final": runs[0]["fluid_particles_final"],
+                      "obstacle_wall_time_s": runs[1]["wall_time_s"],
+                      "obstacle_particle_steps": runs[1]["particle_steps"]}
+    a, b = rows["reservoir"], rows["inflow"]
+    result = {"spacing_m": spacing, "slope_deg": slope_deg, "inflow_discharge_m2_s": discharge,
+              **rows, "inflow_minus_reservoir_relative": {
+                  key: b[key] / a[key] - 1.0 for key in (
+                      "front_velocity_m_s", "flow_thickness_m", "depth_averaged_velocity_m_s",
+                      "p_max_global_pa", "p_peak_pa", "p_plateau_pa")},
+              "speed_up_undisturbed_wall": a["undisturbed_wall_time_s"] /
+              b["undisturbed_wall_time_s"],
+              "speed_up_undisturbed_particle_steps": a["undisturbed_particle_steps"] /
+              b["undisturbed_particle_steps"],
+              "speed_up_pair_wall": (a["undisturbed_wall_time_s"] + a["obstacle_wall_time_s"]) /
+              (b["undisturbed_wall_time_s"] + b["obstacle_wall_time_s"])}
+    atomic_write_json(out / "inflow.json", result)
+    return result
+
+
+def check_settings(spacing, slope_deg, out, threads=1, end_time=2.0):
+    from sph.flume_run import STATE_AT_FRONT, run_flume
+
+    case = base_case(spacing, slope_deg, end_time)
+    pair_dir = out / "reservoir_pair"
+    summary = _pair(case, pair_dir, threads)
+    obstacle_case = load_case(pair_dir / "obstacle" / "case.toml")
+    # the state shortly before impact: an obstacle run (ours) from the pair's restart state
+    lead_dir = out / "settings_lead"
+    state = lead_dir / STATE_AT_FRONT
+    if not state.exists():
+        undisturbed_state = pair_dir / "undisturbed" / STATE_AT_FRONT
+        run_flume(obstacle_case.with_run(end_time=summary["impact_time_s"] + 0.05), lead_dir,
+                  progress=False, threads=threads, start_from=undisturbed_state,
+                  save_state_at_front_m=obstacle_case.scene.obstacle_position - SETTINGS_LEAD_M)
+    t0 = json.loads(Path(str(state) + ".json").read_text())["time_s"]
+    ours_c = json.loads((lead_dir / "run.json").read_text())["sound_speed_m_s"]
+    # a round-off perturbation of ours (c changed by 1e-9: densities rescaled, rates
+    # re-evaluated): the run-to-run scatter against which the settings are judged
+    variants = {"ours": {}, "ours_roundoff": {"sound_speed": ours_c * (1.0 + 1e-9)},
+                "study": {"sound_speed": STUDY_SOUND_SPEED_M_S,
+                          "viscosity_max": STUDY_VISCOSITY_MAX_PA_S},
+                "study_c_only": {"sound_speed": STUDY_SOUND_SPEED_M_S},
+                "study_eta_max_only": {"viscosity_max": STUDY_VISCOSITY_MAX_PA_S}}
+    rows = {}
+    for name, numerics in variants.items():
+        folder = out / f"settings_{name}"
+        if not (folder / "run.json").exists():
+            variant = obstacle_case.with_run(end_time=t0 + SETTINGS_WINDOW_S)
+            if numerics:
+                variant = variant.with_sph(**numerics)
+            run_flume(variant, folder, progress=False, threads=threads, start_from=state,
+                      stop_on_plateau=False)
+        rows[name] = _signals_row(folder)
+    result = {"spacing_m": spacing, "slope_deg": slope_deg, "state_time_s": t0,
+              "window_s": SETTINGS_WINDOW_S, "runs": rows, "against_ours": {}}
+    for name in variants:
+        if name == "ours":
+            continue
+        d = record_difference(out / "settings_ours", out / f"settings_{name}")
+        for key in ("p_peak_pa", "p_plateau_pa", "p_mean_after_peak_window_pa"):
+            d[key + "_relative"] = rows[name][key] / rows["ours"][key] - 1.0
+        d["wall_time_ratio"] = rows[name]["wall_time_s"] / rows["ours"]["wall_time_s"]
+        result["against_ours"][name] = d
+    atomic_write_json(out / "settings.json", result)
+    return result
+
+
+CHECKS = {"restart": check_restart, "inflow": check_inflow, "settings": check_settings}
+
+
+def main(argv=None):
+    parser = argparse.ArgumentParser(prog="python -m comparison.flume_checks",
+                                     description=__doc__,
+                                     formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("check", choices=sorted(CHECKS))
+    parser.add_argument("--spacing", type=float, default=0.005, help="particle spacing [m]")
+    parser.add_argument("--slope", type=float, default=12.0, help="slope [deg]")
+    parser.add_argument("--out", help="results folder (default results/flume_checks_<mm>mm)")
+    parser.add_argument("--threads", type=int, default=1, help="numba threads")
+    parser.add_argument("--end-time", type=float, default=2.0,
+                        help="end time (cap) of each run [s]; runs stop earlier by the "
+                        "plateau rules")
+    args = parser.parse_args(argv)
+    out = Path(args.out or f"results/flume_checks_{args.spacing * 1e3:g}mm")
+    out.mkdir(parents=True, exist_ok=True)
+    result = CHECKS[args.check](args.spacing, args.slope, out, threads=args.threads,
+                                end_time=args.end_time)
+    print(json.dumps(result, indent=1, default=float))
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

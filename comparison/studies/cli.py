@@ -1,0 +1,153 @@
+"""`flume study convergence|tradeoff|stability`: the argument parsers and commands.
+comparison.cli calls register(sub) from build_parser."""
+from pathlib import Path
+
+from cases import CaseError
+
+from .common import default_out
+
+
+def _numbers(text, what):
+    """'0.0025,0.0025/1.5,0.00125' -> floats; a/b tokens allowed (1.667 mm is 2.5 mm / 1.5,
+    which typed as 0.00167 would not divide the scene's lengths)."""
+    out = []
+    for token in str(text).split(","):
+        token = token.strip()
+        if not token:
+            continue
+        try:
+            if "/" in token:
+                top, bottom = token.split("/", 1)
+                out.append(float(top) / float(bottom))
+            else:
+                out.append(float(token))
+        except (ValueError, ZeroDivisionError):
+            raise CaseError(f"{what} {text!r}: allowed: comma-separated numbers (a/b allowed)") \
+                from None
+    if not out:
+        raise CaseError(f"{what} {text!r}: allowed: at least one number")
+    return out
+
+
+def _threads(value):
+    import numba
+
+    if value:
+        numba.set_num_threads(min(value, numba.config.NUMBA_NUM_THREADS))
+    return numba.get_num_threads()
+
+
+def cmd_convergence(args):
+    from .convergence import QUICK_OVERRIDES, parse_overrides, run_convergence
+
+    overrides = QUICK_OVERRIDES if args.quick else {}
+    try:
+        extra = parse_overrides(args.set)
+    except ValueError as err:
+        raise CaseError(str(err)) from None
+    for table, values in extra.items():
+        overrides = {**overrides, table: {**overrides.get(table, {}), **values}}
+    spacings = _numbers(args.spacings or ("0.005,0.0025" if args.quick else
+                                          "0.0025,0.0025/1.5,0.00125"), "--spacings")
+    if any(s <= 0 for s in spacings):
+        raise CaseError(f"--spacings {args.spacings!r}: allowed: spacings > 0 m")
+    thicknesses = _numbers(args.sensor_thickness, "--sensor-thickness")
+    if args.slope:
+        slopes = _numbers(args.slope, "--slope")
+    else:
+        from cases import load_case
+        slopes = [load_case(args.case).scene.slope_deg]
+    threads = args.threads or 1
+    out = Path(args.out or default_out("convergence"))
+    run_convergence(args.case, slopes, spacings, thicknesses, out,
+                    obstacle_height=args.obstacle_height, overrides=overrides,
+                    workers=args.workers or 1, threads=threads,
+                    working_spacing=args.working_spacing, exponent=args.order,
+                    progress=not args.quiet)
+    return 0
+
+
+def cmd_stability(args):
+    from .stability_study import run_stability
+
+    threads = _threads(args.threads or 1)
+    parts = tuple(p.strip() for p in args.parts.split(",") if p.strip())
+    unknown = set(parts) - {"time-step", "film", "dem"}
+    if unknown:
+        raise CaseError(f"--parts {args.parts!r}: allowed: time-step, film, dem")
+    settings = {}
+    if args.layers:
+        settings["layers"] = args.layers
+    if args.window:
+        settings["window_s"] = args.window
+    run_stability(Path(args.out or default_out("stability")), quick=args.quick,
+                  threads=threads, parts=parts, settings=settings)
+    return 0
+
+
+def cmd_tradeoff(args):
+    from .tradeoff_study import run_tradeoff
+
+    threads = _threads(args.threads or 1)
+    parts = tuple(p.strip() for p in args.parts.split(",") if p.strip())
+    unknown = set(parts) - {"film", "dambreak", "flume"}
+    if unknown:
+        raise CaseError(f"--parts {args.parts!r}: allowed: film, dambreak, flume")
+    run_tradeoff(Path(args.out or default_out("tradeoff")), quick=args.quick, threads=threads,
+                 parts=parts)
+    return 0
+
+
+def register(sub):
+    """Add `study` and its three subcommands to the `flume` subparsers."""
+    study = sub.add_parser("study", help="numerical studies: convergence to zero spacing, "
+                           "speed against accuracy, where methods fail (results/studies/)")
+    ssub = study.add_subparsers(dest="study", required=True)
+
+    conv = ssub.add_parser("convergence", help="P_max at several spacings and sensor "
+                           "thicknesses on the campaign machinery, extrapolated to zero "
+                           "spacing, and the affine correction of working-resolution values")
+    conv.add_argument("case", help="flume case file or shipped case name (mud_flume)")
+    conv.add_argument("--slope", help="slope(s) [deg], comma-separated (default: the case's)")
+    conv.add_argument("--spacings", help="particle spacings [m], comma-separated, a/b allowed "
+                      "(default 0.0025,0.0025/1.5,0.00125; --quick: 0.005,0.0025)")
+    conv.add_argument("--sensor-thickness", default="4,6", help="wall-sensor thicknesses L_c in "
+                      "particle spacings, comma-separated (default 4,6)")
+    conv.add_argument("--obstacle-height", type=float, help="obstacle height [m] at every "
+                      "spacing (default: H = h/0.86 from the pair at the coarsest spacing)")
+    conv.add_argument("--working-spacing", type=float, help="spacing [m] whose values the "
+                      "correction maps (default: the coarsest)")
+    conv.add_argument("--order", type=float, help="fix the order p of P0 + a d^p (default: "
+                      "fitted from 3 spacings, else 1)")
+    conv.add_argument("--set", action="append", metavar="TABLE.KEY=VALUE",
+                      help="override a case-file key, e.g. scene.obstacle_position_m=0.8 "
+                      "(repeatable)")
+    conv.add_argument("--quick", action="store_true", help="shortened flume (reservoir 0.2 m, "
+                      "wall 0.45 m downstream, 0.45 s) and spacings 5 and 2.5 mm")
+    conv.add_argument("--out", help="study folder, a campaign folder too (default "
+                      "results/studies/convergence)")
+    conv.add_argument("--workers", type=int, help="Dask worker processes (default 1)")
+    conv.add_argument("--threads", type=int, help="numba threads per case (default 1)")
+    conv.add_argument("--quiet", action="store_true", help="no progress bar")
+    conv.set_defaults(func=cmd_convergence)
+
+    trade = ssub.add_parser("tradeoff", help="error against wall time for the film, the dam "
+                            "break and a flume window; Pareto front and the defaults")
+    trade.add_argument("--quick", action="store_true", help="fewer and coarser runs")
+    trade.add_argument("--parts", default="film,dambreak,flume",
+                       help="comma-separated: film, dambreak, flume")
+    trade.add_argument("--out", help="study folder (default results/studies/tradeoff)")
+    trade.add_argument("--threads", type=int, help="numba threads per run (default 1)")
+    trade.set_defaults(func=cmd_tradeoff)
+
+    stab = ssub.add_parser("stability", help="SPH time-step factor at blow-up over c and "
+                           "eta_max, coarsest film within 10 %%, DEM time step at which "
+                           "restitution drifts")
+    stab.add_argument("--quick", action="store_true", help="fewer cells, factors and layers")
+    stab.add_argument("--parts", default="time-step,film,dem",
+                      help="comma-separated: time-step, film, dem")
+    stab.add_argument("--layers", type=int, help="film layers of the time-step scan")
+    stab.add_argument("--window", type=float, help="simulated window [s] of each time-step run")
+    stab.add_argument("--out", help="study folder (default results/studies/stability)")
+    stab.add_argument("--threads", type=int, help="numba threads per run (default 1)")
+    stab.set_defaults(func=cmd_stability)

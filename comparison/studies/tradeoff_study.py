@@ -1,0 +1,241 @@
+"""`flume study tradeoff`: error against wall time for the Herschel-Bulkley film (error
+|u_plug / u_plug,analytic - 1|, Chen 1988), the Zhou et al. (1999) dam break (error: the
+filtered wall pressure's rms difference from the experiment over 2.5 <= t* <= 6, over
+rho g H) and a flume window (the shortened flume of the convergence study's --quick, a
+20 mm wall at 0.45 m, 0.45 s; error |P_max / P_max,ref - 1| of the global wall sensor
+against the strictest run). Variants: comparison.studies.tradeoff. Each run is a point
+(runs/<scene>/<label>/point.json, reused by a rerun); wall time is the run's own (the
+model build and the analysis excluded), measured on this machine and printed, never
+asserted.
+
+Files: tradeoff_points.csv, tradeoff.json (points, Pareto fronts, how the defaults
+stand, the rule), tradeoff.png, section.html.
+"""
+import math
+from pathlib import Path
+
+from sph import defaults
+
+from .common import (cached_point, machine_facts, machine_line, pyplot, save_figure,
+                     strict_json, write_json, write_section, write_table)
+from .tradeoff import (DEFAULTS_RULE, default_standing, dambreak_variants, film_variants,
+                       flume_variants, pareto_front)
+
+FLUME_OBSTACLE_HEIGHT_M = 0.02
+GRAVITY = 9.81
+
+
+def _label(text):
+    return "".join(ch if ch.isalnum() else "_" for ch in text).strip("_")
+
+
+def _numerics(case, changes):
+    """case with the variant's c and eta_max multiples (of the derived values) and
+    time-step factor applied."""
+    sph = {}
+    if "c_multiple" in changes:
+        sph["sound_speed"] = defaults.sound_speed(case).value * changes["c_multiple"]
+    if "eta_multiple" in changes:
+        sph["viscosity_max"] = defaults.viscosity_max(case).value * changes["eta_multiple"]
+    if "time_step_factor" in changes:
+        sph["time_step_factor"] = changes["time_step_factor"]
+    return case.with_sph(**sph) if sph else case
+
+
+def film_run(changes, folder, threads):
+    from comparison.validation.film import film_case
+
+    from .stability import film_point
+
+    case = _numerics(film_case("hb", changes["layers"]).with_run(snapshot_interval=0.0),
+                     changes)
+    values = film_point(case, folder, threads)
+    values["error"] = abs(values["u_plug_rel_error"])
+    values["wall_time_s_run"] = values["run_wall_time_s"]
+    return values
+
+
+def dambreak_run(changes, folder, threads):
+    from comparison.validation.dambreak import dambreak_case, run_dambreak
+
+    case = _numerics(dambreak_case(changes["spacing_m"]), changes)
+    summary = run_dambreak(case, folder, progress=False, snapshots=False).summary
+    if summary["status"] == "failed":
+        raise RuntimeError(f"dam break failed: {summary.get('failure') or summary['reason']}")
+    scale = case.material.density * GRAVITY * case.scene.column_height
+    return {"error": summary["p_rms_error_pa"] / scale, "p_rms_error_pa": summary["p_rms_error_pa"],
+            "h1_rms_error_m": summary["h1_rms_error_m"], "particles": summary["particles"],
+            "steps": summary["steps"], "sound_speed_m_s": summary["sound_speed_m_s"],
+            "wall_time_s_run": summary["wall_time_s"]}
+
+
+def flume_case(changes):
+    from .convergence import QUICK_OVERRIDES, convergence_campaign
+
+    spacing = changes["spacing_m"]
+    campaign = convergence_campaign("mud_flume", [12.0], [spacing], [4],
+                                    {(spacing, 12.0): FLUME_OBSTACLE_HEIGHT_M}, QUICK_OVERRIDES)
+    return _numerics(campaign.cases[0].case, changes)
+
+
+def flume_run(changes, folder, threads):
+    import json
+
+    from comparison.pair import run_pair
+    from comparison.solvers import make_solver
+
+    case = flume_case(changes)
+    summary = run_pair(case, folder, make_solver(case, threads=threads, progress=False),
+                       obstacle_height=FLUME_OBSTACLE_HEIGHT_M)
+    run = json.loads((Path(folder) / "obstacle" / "run.json").read_text())
+    return {"p_max_global_pa": summary["p_max_pa"]["global"],
+            "p_plateau_pa": summary.get("p_plateau_pa"), "particles": summary.get("particles"),
+            "steps": run["steps"], "wall_time_s_run": run["wall_time_s"],
+            "sound_speed_m_s": run["sound_speed_m_s"]}
+
+
+SCENES = {"film": (film_variants, film_run), "dambreak": (dambreak_variants, dambreak_run),
+          "flume": (flume_variants, flume_run)}
+
+
+def run_scene(out, scene, quick, threads, report=print):
+    """Every variant of a scene as point dicts: scene, label, the changes, status, error,
+    wall_time_s (the run's), default, reference, on_front."""
+    variants_of, run = SCENES[scene]
+    points = []
+    for variant in variants_of(quick):
+        folder = Path(out) / "runs" / scene / _label(variant.label)
+        params = {"study": "tradeoff", "scene": scene, "label": variant.label,
+                  **variant.changes}
+        record = cached_point(folder, params,
+                              lambda v=variant, f=folder: run(v.changes, f, threads))
+        point = {"scene": scene, "label": variant.label, **variant.changes,
+                 "status": record["status"], "default": variant.default,
+                 "reference": variant.reference,
+                 "wall_time_s": record.get("wall_time_s_run", math.nan),
+                 "error": record.get("error", math.nan),
+                 "failure": (record.get("failure") or {}).get("cause"),
+                 **{k: record.get(k) for k in ("particles", "steps", "p_max_global_pa",
+                                               "p_rms_error_pa", "u_plug_rel_error")
+                    if k in record}}
+        if point["status"] != "ok":
+            point["wall_time_s"], point["error"] = math.nan, math.nan
+        report(f"  {scene} {variant.label}: {point['status']}, "
+               f"{point['wall_time_s']:.3g} s, "
+               + (f"P_max {point.get('p_max_global_pa', math.nan):.4g} Pa"
+                  if scene == "flume" else f"error {point['error']:.3g}")
+               + (f" ({point['failure']})" if point["failure"] else ""))
+        points.append(point)
+    if scene == "flume":
+        reference = next((p for p in points if p["reference"] and p["status"] == "ok"), None)
+        for p in points:
+            p["error"] = (abs(p["p_max_global_pa"] / reference["p_max_global_pa"] - 1.0)
+                          if reference and p["status"] == "ok" else math.nan)
+    front = pareto_front([p["wall_time_s"] for p in points], [p["error"] for p in points])
+    for p, on in zip(points, front):
+        p["on_front"] = bool(on)
+    return points
+
+
+ERROR_LABELS = {"film": "|u_plug error| [-] (against Chen 1988)",
+                "dambreak": "rms wall-pressure error / (rho g H) [-] (against Zhou 1999)",
+                "flume": "|P_max / P_max,ref - 1| [-] (against the strictest run)"}
+
+
+def _plot(path, by_scene):
+    plt = pyplot()
+    fig, axes = plt.subplots(1, len(by_scene), figsize=(5.2 * len(by_scene), 4.4),
+                             squeeze=False)
+    for ax, (scene, points) in zip(axes[0], by_scene.items()):
+        ok = [p for p in points if p["status"] == "ok" and math.isfinite(p["error"])]
+        ax.scatter([p["wall_time_s"] for p in ok], [p["error"] for p in ok], s=18,
+                   color="tab:blue", label="runs")
+        front = sorted((p for p in ok if p["on_front"]), key=lambda p: p["wall_time_s"])
+        ax.step([p["wall_time_s"] for p in front], [p["error"] for p in front], where="post",
+                color="tab:orange", label="Pareto front")
+        for p in ok:
+            ax.annotate(p["label"], (p["wall_time_s"], p["error"]), fontsize=5,
+                        xytext=(3, 2), textcoords="offset points")
+            if p["default"]:
+                ax.plot(p["wall_time_s"], p["error"], "*", ms=14, color="tab:green",
+                        label="default")
+            if p["reference"]:
+                ax.plot(p["wall_time_s"], p["error"], "D", ms=7, mfc="none", color="k",
+                        label="reference")
+        failed = [p for p in points if p["status"] != "ok"]
+        ax.set_xscale("log")
+        if ok and min(p["error"] for p in ok) > 0:
+            ax.set_yscale("log")
+        ax.set_xlabel("wall time of the run [s]")
+        ax.set_ylabel(ERROR_LABELS[scene], fontsize=8)
+        ax.set_title(scene + ("\nfailed (not charted): " + "; ".join(p["label"] for p in failed)
+                              if failed else ""), fontsize=8)
+        ax.legend(fontsize=6)
+    fig.tight_layout()
+    save_figure(fig, path)
+
+
+def stability_margin(path, default_factor=0.25):
+    """The measured margin of the default time-step factor, from a stability study's
+    stability.json (None when there is none): a sentence with the lowest and highest
+    blow-up factor over its (c, eta_max) cells."""
+    import json
+
+    path = Path(path)
+    if not path.exists():
+        return None
+    cells = json.loads(path.read_text()).get("time_step_map") or []
+    failing = [c["fails_at"] for c in cells if c.get("fails_at") is not None]
+    if not failing:
+        return None
+    return (f"measured ({path}): runs blow up from a time-step factor of {min(failing):g} to "
+            f"{max(failing):g} over {len(cells)} (c, eta_max) cells; the default "
+            f"{default_factor:g} is {min(failing) / default_factor:.2g} x below the lowest")
+
+
+def run_tradeoff(out, quick=False, threads=1, parts=("film", "dambreak", "flume"),
+                 report=print):
+    """Run the tradeoff study into out; returns the tradeoff.json dict."""
+    out = Path(out)
+    out.mkdir(parents=True, exist_ok=True)
+    facts = machine_facts(threads)
+    report(machine_line(facts))
+    by_scene, standings, lines = {}, {}, []
+    for scene in parts:
+        report(f"{scene}: {'quick' if quick else 'full'} variants")
+        by_scene[scene] = run_scene(out, scene, quick, threads, report)
+        standings[scene] = default_standing(by_scene[scene])
+        front = [p["label"] for p in by_scene[scene] if p["on_front"]]
+        lines.append(f"{scene}: Pareto front (cheapest first): " + "; ".join(
+            f"{p['label']} ({p['wall_time_s']:.3g} s, error {p['error']:.3g})"
+            for p in sorted((p for p in by_scene[scene] if p["on_front"]),
+                            key=lambda p: p["wall_time_s"])) if front else
+            f"{scene}: no finished point")
+        s = standings[scene]
+        if s is None:
+            lines.append(f"{scene}: the default setting was not among the runs (--quick)")
+        elif "error" in s:
+            lines.append(f"{scene}: default {s['label']} (error {s['error']:.3g}, "
+                         f"{s['wall_time_s']:.3g} s) is {'on' if s['on_front'] else 'off'} the "
+                         f"front; the cheapest front point at least as accurate is "
+                         f"{s['cheapest_as_accurate']} ({s['speedup_available']:.2g} x faster)")
+        else:
+            lines.append(f"{scene}: default {s['label']}: {s['note']}")
+    margin = stability_margin(out.parent / "stability" / "stability.json")
+    if margin:
+        lines.append(margin)
+    all_points = [p for points in by_scene.values() for p in points]
+    frame = write_table(out / "tradeoff_points.csv", all_points)
+    _plot(out / "tradeoff.png", by_scene)
+    for line in lines + [DEFAULTS_RULE]:
+        report(line)
+    result = {"study": "tradeoff", "quick": quick, "points": all_points,
+              "default_standing": standings, "findings": lines, "defaults_rule": DEFAULTS_RULE,
+              "machine": facts}
+    write_json(out / "tradeoff.json", strict_json(result))
+    write_section(out, "Speed against accuracy", [
+        machine_line(facts), DEFAULTS_RULE, *lines,
+        __doc__.split("\n\n")[0].replace("\n", " ")], [out / "tradeoff.png"],
+        [("Points (error against the run's wall time)", frame)])
+    report(f"results folder: {out}")
+    return result

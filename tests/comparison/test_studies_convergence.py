@@ -1,0 +1,147 @@
+"""Extrapolation to zero spacing and the correction fit on synthetic data whose limit
+and map are known (comparison.studies.convergence_fit)."""
+import math
+
+import numpy as np
+import pytest
+
+from comparison.studies.convergence_fit import combine_limits, fit_correction, fit_limit
+
+pytestmark = pytest.mark.unit
+
+SPACINGS = np.array([5e-3, 3.333e-3, 2.5e-3, 1.667e-3, 1.25e-3])  # m
+P0 = 1200.0  # Pa
+
+
+def test_fitted_order_recovers_limit_and_exponent():
+    # P = P0 + a d^1.5 with 0.2 % noise: P0 within 1 % and p within 0.15
+    rng = np.random.default_rng(11)
+    clean = P0 + 4.0e6 * SPACINGS ** 1.5
+    noisy = clean * (1 + 0.002 * rng.standard_normal(SPACINGS.size))
+    fit = fit_limit(SPACINGS, noisy)
+    assert fit.exponent_fitted
+    assert abs(fit.limit - P0) < 0.01 * P0
+    assert abs(fit.exponent - 1.5) < 0.15
+    assert math.isfinite(fit.limit_stderr) and fit.limit_stderr > 0
+    # the stated uncertainty covers the true limit (within 3 sigma)
+    assert abs(fit.limit - P0) < 3 * fit.limit_stderr + 1e-9
+
+
+def test_three_spacings_exact_and_without_uncertainty():
+    d = SPACINGS[:3]
+    fit = fit_limit(d, P0 - 2.0e5 * d ** 2)
+    assert fit.exponent == pytest.approx(2.0, abs=1e-4)
+    assert fit.limit == pytest.approx(P0, rel=1e-6)
+    assert math.isnan(fit.limit_stderr)
+    assert "exact" in fit.note
+
+
+def test_two_spacings_fix_order_one():
+    d = SPACINGS[:2]
+    fit = fit_limit(d, P0 + 1.0e5 * d)
+    assert not fit.exponent_fitted and fit.exponent == 1.0
+    assert fit.limit == pytest.approx(P0, rel=1e-9)
+    assert "p = 1" in fit.note
+
+
+def test_fixed_order_linear_recovers_limit_with_noise():
+    rng = np.random.default_rng(3)
+    values = P0 + 8.0e4 * SPACINGS + rng.normal(0.0, 2.0, SPACINGS.size)
+    fit = fit_limit(SPACINGS, values, exponent=1.0)
+    assert abs(fit.limit - P0) < 5.0  # Pa, against 2 Pa noise
+    assert fit.predict(0.0) == pytest.approx(fit.limit)
+
+
+def test_non_monotone_values_fall_back_to_linear():
+    # a zig-zag has no power law: the fit must say so, not return a wild p
+    values = np.array([1000.0, 1300.0, 900.0, 1250.0, 950.0])
+    fit = fit_limit(SPACINGS, values)
+    assert not fit.exponent_fitted and fit.exponent == 1.0
+    assert "bound" in fit.note
+
+
+def test_refuses_single_spacing():
+    with pytest.raises(ValueError):
+        fit_limit([2.5e-3, 2.5e-3], [1.0, 2.0])
+
+
+def test_combine_limits_spread_across_thicknesses():
+    fits = [fit_limit(SPACINGS, P0 + off + 1e5 * SPACINGS, exponent=1.0)
+            for off in (-30.0, 30.0)]
+    combined = combine_limits(fits)
+    assert combined["limit"] == pytest.approx(P0, abs=1e-6)
+    assert combined["spread_half_range"] == pytest.approx(30.0, abs=1e-6)
+    assert combined["spread_std"] == pytest.approx(30.0 * math.sqrt(2), abs=1e-6)
+    assert combined["total_uncertainty"] >= combined["spread_std"]
+
+
+def test_correction_recovers_known_affine_map():
+    rng = np.random.default_rng(5)
+    working = np.array([800.0, 1100.0, 1500.0, 2100.0, 2600.0])
+    extrapolated = 50.0 + 1.2 * working + rng.normal(0.0, 1.0, working.size)
+    fit = fit_correction(working, extrapolated)
+    assert fit["kind"] == "affine least squares"
+    assert fit["intercept"] == pytest.approx(50.0, abs=5.0)
+    assert fit["slope"] == pytest.approx(1.2, abs=0.005)
+    assert fit["slope_stderr"] < 0.005
+
+
+def test_correction_with_few_points():
+    two = fit_correction([1000.0, 2000.0], [1250.0, 2450.0])
+    assert two["slope"] == pytest.approx(1.2) and two["intercept"] == pytest.approx(50.0)
+    one = fit_correction([1000.0], [1100.0])
+    assert one["intercept"] == 0.0 and one["slope"] == pytest.approx(1.1)
+
+
+@pytest.mark.e2e
+def test_campaign_measures_every_sensor_thickness(tmp_path):
+    # one 5 mm case of the shortened flume, wall fixed at 20 mm, sensors 4 and 6 delta:
+    # the study's P_max at 4 delta is the pair summary's global P_max (same series, same
+    # filter), the 6 delta one a different series; one spacing gives no fit, said so
+    import json
+
+    from comparison.studies.convergence import QUICK_OVERRIDES, run_convergence
+
+    result = run_convergence("mud_flume", [12.0], [0.005], [4, 6], tmp_path,
+                             obstacle_height=0.02, overrides=QUICK_OVERRIDES,
+                             report=lambda *_: None)
+    import pandas as pd
+    points = pd.read_csv(tmp_path / "convergence_points.csv")
+    assert points["status"].tolist() == ["finished", "finished"]
+    summary = json.loads((tmp_path / "cases" / "d5mm_12deg" / "summary.json").read_text())
+    by_k = dict(zip(points["sensor_thickness_spacings"], points["p_max_global_pa"]))
+    assert by_k[4] == pytest.approx(summary["p_max_pa"]["global"], rel=1e-12)
+    assert by_k[6] > 0 and by_k[6] != by_k[4]
+    assert all("two distinct spacings" in f["note"] for f in result["fits"])
+    assert (tmp_path / "section.html").exists() and (tmp_path / "convergence.png").exists()
+    # resumable: a second call runs nothing and gives the same points
+    run_convergence("mud_flume", [12.0], [0.005], [4, 6], tmp_path, obstacle_height=0.02,
+                    overrides=QUICK_OVERRIDES, report=lambda *_: None)
+    again = pd.read_csv(tmp_path / "convergence_points.csv")
+    assert again["p_max_global_pa"].tolist() == points["p_max_global_pa"].tolist()
+
+
+def test_command_line_lists_and_overrides():
+    from cases import CaseError
+    from comparison.studies.cli import _numbers
+    from comparison.studies.convergence import parse_overrides
+
+    assert _numbers("0.0025, 0.0025/1.5,0.00125", "--spacings") == pytest.approx(
+        [0.0025, 0.0025 / 1.5, 0.00125])
+    with pytest.raises(CaseError):
+        _numbers("0.0025,abc", "--spacings")
+    assert parse_overrides(["scene.obstacle_position_m=0.8", 'sph.particle_shifting="fickian"']) \
+        == {"scene": {"obstacle_position_m": 0.8}, "sph": {"particle_shifting": "fickian"}}
+    with pytest.raises(ValueError):
+        parse_overrides(["obstacle_position_m=0.8"])
+
+
+def test_combine_counts_the_order_choice():
+    d = SPACINGS[:3]
+    fits = [fit_limit(d, P0 + 1.0e6 * d ** 2)]
+    linear = fit_limit(d, P0 + 1.0e6 * d ** 2, exponent=1.0)
+    combined = combine_limits(fits, [linear.limit])
+    # exact p = 2 fit: no parameter error, one thickness: no spread; the order term is
+    # the distance to the p = 1 limit, which lies below P0 for a convex P(d)
+    assert combined["order_difference"] == pytest.approx(P0 - linear.limit, rel=1e-6)
+    assert combined["total_uncertainty"] == pytest.approx(combined["order_difference"])

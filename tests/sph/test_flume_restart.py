@@ -1,0 +1,95 @@
+"""The obstacle run restarted from the undisturbed run's state (sph.flume_run
+save_state_at_front_m / start_from, comparison.pair): it begins where the front was,
+refuses a state whose fluid is already where the obstacle goes, and gives the impact
+of a run from t = 0."""
+import json
+
+import numpy as np
+import pandas as pd
+import pytest
+
+from cases import load_case
+from comparison.measure import pressure_signals
+from sph.flume_run import STATE_AT_FRONT, run_flume
+from sph.simulation import graft_fluid_state
+
+pytestmark = pytest.mark.verification
+
+SPACING = 0.005
+OBSTACLE_X = 0.9
+STATE_FRONT_X = 0.75
+
+
+def tiny_case(obstacle_height=None, end_time=0.6, obstacle_position=OBSTACLE_X):
+    return load_case("mud_flume").with_sph(particle_spacing=SPACING).with_scene(
+        obstacle_position=obstacle_position, obstacle_height=obstacle_height,
+        bed_length_after_obstacle=0.05).with_run(end_time=end_time, sample_interval=0.001,
+                                                 snapshot_interval=0.0)
+
+
+def global_signals(folder):
+    frame = pd.read_csv(folder / "sensors" / "wall_global_lc4.csv")
+    return pressure_signals(frame["time_s"].to_numpy(), frame["pressure_pa"].to_numpy())[0]
+
+
+@pytest.fixture(scope="module")
+def runs(tmp_path_factory):
+    root = tmp_path_factory.mktemp("restart")
+    free = run_flume(tiny_case(), root / "free", progress=False,
+                     save_state_at_front_m=STATE_FRONT_X)
+    assert free.saved_state is not None
+    run_flume(tiny_case(0.025), root / "restarted", progress=False,
+              start_from=free.saved_state, stop_on_plateau=False)
+    run_flume(tiny_case(0.025), root / "from_t0", progress=False, stop_on_plateau=False)
+    return root
+
+
+def test_state_is_saved_when_the_front_first_reaches_x(runs):
+    facts = json.loads((runs / "free" / (STATE_AT_FRONT + ".json")).read_text())
+    front = pd.read_csv(runs / "free" / "sensors" / "front.csv")
+    before = front[front["time_s"] < facts["time_s"] - 1e-12]
+    assert facts["front_m"] >= STATE_FRONT_X
+    # the front sensor's samples before the state (same definition) had not got there
+    assert before["front_m"].max() < STATE_FRONT_X
+
+
+def test_restarted_run_begins_at_the_state_with_the_shared_series(runs):
+    run = json.loads((runs / "restarted" / "run.json").read_text())
+    t0 = run["started_from"]["time_s"]
+    assert t0 == json.loads((runs / "free" / (STATE_AT_FRONT + ".json")).read_text())["time_s"]
+    a = pd.read_csv(runs / "free" / "sensors" / "front.csv")
+    b = pd.read_csv(runs / "restarted" / "sensors" / "front.csv")
+    # the front record up to t0 is the undisturbed run's, bitwise; after it, the run's own
+    assert np.array_equal(a[a.time_s <= t0].to_numpy(), b[b.time_s <= t0].to_numpy())
+    assert b["time_s"].iloc[-1] == pytest.approx(0.6)
+    wall = pd.read_csv(runs / "restarted" / "sensors" / "wall_global_lc4.csv")
+    assert wall["time_s"].iloc[0] > t0  # the wall record begins after the state
+    # mass books continue across the restart
+    assert abs(run["diagnostics"]["mass_balance_error_kg_per_m"]) < 1e-9
+
+
+def test_restart_gives_the_impact_of_the_run_from_t0(runs):
+    restarted, full = global_signals(runs / "restarted"), global_signals(runs / "from_t0")
+    # the runs differ by round-off from the state on (particle order, wall values), which
+    # the flow amplifies slowly: measured here 1e-5 (peak) and 3e-4 (plateau) apart;
+    # allowed: impact within one sample (1 ms), peak and plateau within 1 %, well
+    # inside the filtered pressure's fluctuation of several per cent
+    assert abs(restarted["impact_time_s"] - full["impact_time_s"]) <= 1e-3 + 1e-12
+    assert restarted["p_peak_pa"] == pytest.approx(full["p_peak_pa"], rel=0.01)
+    assert restarted["p_plateau_pa"] == pytest.approx(full["p_plateau_pa"], rel=0.01)
+    cost = [json.loads((runs / r / "run.json").read_text())["particle_steps"]
+            for r in ("restarted", "from_t0")]
+    assert cost[0] < cost[1]
+
+
+def test_a_state_with_fluid_where_the_obstacle_goes_is_refused(runs):
+    from sph.model import Model
+    from sph.particles import boundary_rows
+
+    # an obstacle at x = 0.7 m, which the saved front (0.75 m) has already passed
+    case = tiny_case(0.025, obstacle_position=0.7)
+    model = Model.from_case(case)
+    wall = boundary_rows(case.sph.smoothing_ratio) * SPACING
+    obstacle = [s for s in case.scene.solids(wall) if s.role == "obstacle"]
+    with pytest.raises(ValueError, match="solid 'obstacle'"):
+        graft_fluid_state(model, runs / "free" / STATE_AT_FRONT, obstacle)
