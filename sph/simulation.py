@@ -163,6 +163,11 @@ class Simulation:
             if series.path.exists():
                 frame = pd.read_csv(series.path)
                 series.restore(frame[frame["time_s"] <= t + 1e-12].to_numpy().tolist())
+        self._skip_schedules_to(t)
+
+    def _skip_schedules_to(self, t):
+        """Move every schedule (sensors, operations, steady check, snapshots) past time t
+        [s], so a run continued from a state at t samples nothing twice."""
         schedules = [sensor.schedule for sensor in self.sensors]
         schedules += [operation.schedule for operation in self.operations]
         if getattr(self.steady, "schedule", None) is not None:
@@ -194,16 +199,7 @@ class Simulation:
                 if list(frame.columns) == self.results.series[name].columns:
                     self.results.series[name].restore(
                         frame[frame["time_s"] <= t + 1e-12].to_numpy().tolist())
-        schedules = [sensor.schedule for sensor in self.sensors]
-        schedules += [operation.schedule for operation in self.operations]
-        if getattr(self.steady, "schedule", None) is not None:
-            schedules.append(self.steady.schedule)
-        if self.snapshots is not None:
-            schedules.append(self.snapshots)
-            self.snapshot_index = int(math.floor(t / self.snapshots.interval_s + 1e-9)) + 1
-        for schedule in schedules:
-            schedule.due(t)
-        self.resumed = True
+        self._skip_schedules_to(t)
         return t
 
     def run(self):

@@ -164,6 +164,8 @@ def _plot(path, by_scene):
                         label="reference")
         failed = [p for p in points if p["status"] != "ok"]
         ax.set_xscale("log")
+        # minor-tick labels of a short log axis overprint each other
+        ax.xaxis.set_minor_formatter(plt.NullFormatter())
         if ok and min(p["error"] for p in ok) > 0:
             ax.set_yscale("log")
         ax.set_xlabel("wall time of the run [s]")
