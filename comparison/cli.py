@@ -228,7 +228,7 @@ def cmd_report(args):
     from comparison.report import build_report
 
     path = build_report(Path(args.folder), out=args.out, field_depth_m=args.field_depth,
-                        field_density_kg_m3=args.field_density)
+                        field_density_kg_m3=args.field_density, studies_dir=args.studies)
     print(f"report: {path}")
     return 0
 
@@ -396,6 +396,8 @@ def build_parser():
     report = sub.add_parser("report", help="HTML report (figures embedded) of a campaign folder")
     report.add_argument("folder", help="campaign folder (with table.csv)")
     report.add_argument("--out", help="HTML path (default: FOLDER/report/report.html)")
+    report.add_argument("--studies", help="folder of `flume study` results whose sections "
+                        "the report appends (default: FOLDER/studies; e.g. results/studies)")
     report.add_argument("--field-depth", type=float, default=1.0, metavar="M",
                         help="flow depth [m] of the field flow the field-scale table is "
                         "scaled to by Froude similarity (default 1)")

@@ -206,13 +206,22 @@ STYLE_SHEET = ("body{font-family:sans-serif;max-width:1200px;margin:auto;padding
                "figure{margin:1.5em 0}")
 
 
+def study_sections(studies_dir):
+    """The `section.html` fragments that `flume study ...` wrote (one per study folder
+    below studies_dir, figures embedded), sorted by folder name; none if it is absent."""
+    if studies_dir is None or not Path(studies_dir).is_dir():
+        return []
+    return [path.read_text() for path in sorted(Path(studies_dir).glob("*/section.html"))]
+
+
 def build_report(folder, out=None, field_depth_m=DEFAULT_FIELD_DEPTH_M,
-                 field_density_kg_m3=DEFAULT_FIELD_DENSITY_KG_M3):
+                 field_density_kg_m3=DEFAULT_FIELD_DENSITY_KG_M3, studies_dir=None):
     """Write the report of campaign folder `folder` (with table.csv); returns the HTML path.
 
     out: HTML path (default folder/report/report.html; the PNGs, CSVs and fits.json go
     next to it); field_depth_m [m] > 0 and field_density_kg_m3 [kg/m^3] > 0: the field
-    flow the field-scale table is scaled to.
+    flow the field-scale table is scaled to; studies_dir: where the numerical studies
+    wrote their results (default folder/studies): each study's section is appended.
     """
     folder = Path(folder)
     if not (field_depth_m > 0 and field_density_kg_m3 > 0):
@@ -258,6 +267,9 @@ def build_report(folder, out=None, field_depth_m=DEFAULT_FIELD_DEPTH_M,
             f"<h2>Field scale (h = {field_depth_m:g} m, rho = {field_density_kg_m3:g} "
             "kg/m^3)</h2>", f"<p>{html.escape(SIMILARITY_ASSUMPTIONS)}</p>",
             field_table(ensembles, field_depth_m, field_density_kg_m3)]
+    studies = study_sections(folder / "studies" if studies_dir is None else studies_dir)
+    if studies:
+        body += ["<h2>Numerical studies</h2>", *studies]
     page = ("<!DOCTYPE html><html><head><meta charset=\"utf-8\"><title>flume-impact "
             f"report</title><style>{STYLE_SHEET}</style></head><body>"
             + "\n".join(body) + "</body></html>\n")

@@ -170,3 +170,20 @@ def test_cli_report_options(tmp_path):
     assert (args.field_depth, args.field_density) == (3.0, 1800.0)
     defaults = build_parser().parse_args(["report", str(RECORDED)])
     assert (defaults.field_depth, defaults.field_density) == (1.0, 2000.0)
+
+
+def test_study_sections_are_appended_in_folder_order(tmp_path):
+    """`flume study ...` writes section.html per study; the report appends each, once."""
+    folder = tmp_path / "campaign"
+    shutil.copytree(RECORDED, folder)
+    studies = tmp_path / "studies"
+    for name in ("tradeoff", "stability"):
+        (studies / name).mkdir(parents=True)
+        (studies / name / "section.html").write_text(
+            f'<section class="study" id="study-{name}"><h2>{name}</h2></section>')
+    (studies / "unfinished").mkdir()  # a study folder without its section: ignored
+    page = build_report(folder, studies_dir=studies).read_text()
+    assert page.count('class="study"') == 2
+    assert page.index('id="study-stability"') < page.index('id="study-tradeoff"')
+    # without a studies folder the report has no such section
+    assert "Numerical studies" not in build_report(folder).read_text()
