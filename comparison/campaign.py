@@ -55,24 +55,6 @@ def _definition(entry):
     return (f"# obstacle_height_m = {entry.obstacle_height!r}\n" + extra + entry.case.to_toml())
 
 
-def _sensor_solver(entry, threads, progress):
-    """The SPH run_solver with the entry's wall-sensor thicknesses [spacings] (make_solver
-    takes none); same resume and skip-finished behaviour, and like make_solver's it takes
-    no restart options, so every obstacle run of a study starts at t = 0."""
-    from sph.flume_run import run_flume
-
-    from .solvers import finished_run
-
-    def run_solver(c, out_dir):
-        if finished_run(c, out_dir):
-            return None
-        spacing = c.sph.particle_spacing
-        return run_flume(c, out_dir, progress=progress, threads=threads, resume=True,
-                         sensor_thicknesses=tuple(k * spacing for k in
-                                                  entry.sensor_thickness_spacings))
-    return run_solver
-
-
 def case_state(out, entry):
     """'finished', 'failed', 'changed' (the folder holds a run of a different definition
     of this case id: the campaign file was edited) or 'pending'."""
@@ -110,11 +92,9 @@ def run_campaign_case(entry, out, threads=1, progress=False):
     if failure.exists():
         failure.unlink()
     try:
-        if getattr(entry, "sensor_thickness_spacings", ()) and entry.case.solver == "sph":
-            solver = _sensor_solver(entry, threads, progress)
-        else:
-            solver = make_solver(entry.case, threads=threads, ranks=threads, progress=progress,
-                                 resume=True, skip_finished=True)
+        solver = make_solver(entry.case, threads=threads, ranks=threads, progress=progress,
+                             resume=True, skip_finished=True,
+                             sensor_thickness_spacings=entry.sensor_thickness_spacings)
         run_pair(entry.case, folder, solver, obstacle_height=entry.obstacle_height)
     except Exception as err:  # a case failure must never stop the campaign
         where = "obstacle" if (folder / "obstacle").exists() else "undisturbed"

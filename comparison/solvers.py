@@ -21,13 +21,16 @@ def finished_run(case, out_dir):
 
 
 def make_solver(case, threads=None, ranks=None, allow_coarse=False, progress=True,
-                resume=False, skip_finished=False, stop_on_plateau=True):
+                resume=False, skip_finished=False, stop_on_plateau=True,
+                sensor_thickness_spacings=()):
     """run_solver(case, out_dir) for the case's solver.
 
     threads: numba threads of an SPH run; ranks: MPI ranks of a LIGGGHTS flow run;
     resume: an SPH run continues from the checkpoint in its folder; skip_finished: a
     folder that already holds a finished run of the same case is left as it is;
-    stop_on_plateau: an SPH run ends when its plateau holds (end_time the cap)."""
+    stop_on_plateau: an SPH run ends when its plateau holds (end_time the cap);
+    sensor_thickness_spacings: SPH wall-sensor thicknesses L_c in particle spacings
+    (empty: the run's default)."""
     if case.solver == "sph":
         from sph.flume_run import STATE_AT_FRONT, run_flume
 
@@ -38,8 +41,10 @@ def make_solver(case, threads=None, ranks=None, allow_coarse=False, progress=Tru
                 state = Path(out_dir) / STATE_AT_FRONT
                 wanted = save_state_at_front_m is not None and state.exists()
                 return SimpleNamespace(saved_state=state if wanted else None)
+            thicknesses = tuple(k * c.sph.particle_spacing
+                                for k in sensor_thickness_spacings) or None
             return run_flume(c, out_dir, allow_coarse=allow_coarse, progress=progress,
-                             threads=threads, resume=resume,
+                             threads=threads, resume=resume, sensor_thicknesses=thicknesses,
                              save_state_at_front_m=save_state_at_front_m,
                              start_from=start_from, stop_on_plateau=stop_on_plateau)
     else:
