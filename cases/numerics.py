@@ -40,6 +40,12 @@ class SphNumerics:
                                    default="shepard")
     density_filter_period: int = quantity("density_filter_period_steps", "count", low=1,
                                           high=100000, default=20)
+    # in simulated time instead of steps: the filter's smoothing per second then does not
+    # change with the time step (P_peak moved 25 % between factors 0.25 and 0.125 with a
+    # period in steps; README, numerical studies)
+    density_filter_interval: float | None = quantity("density_filter_interval_s", "s",
+                                                     low=0.0, high=10.0, low_inclusive=False,
+                                                     optional=True)
     artificial_viscosity: float = quantity("artificial_viscosity", "", low=0.0, high=1.0,
                                            default=0.0)
     neighbour_skin: float = quantity("neighbour_skin", "", low=0.0, high=1.0, default=0.2)

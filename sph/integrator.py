@@ -35,7 +35,7 @@ Parameters = collections.namedtuple("Parameters", [
     "viscosity_max", "density_diffusion", "artificial_viscosity", "time_step_factor",
     "filter_period", "filter_kind", "list_radius", "box_x_min", "box_z_min", "box_x_max",
     "box_z_max", "dt_min", "viscous_laplacian", "repulsion_radius", "repulsion_strength",
-    "particle_spacing", "shifting", "shifting_coefficient"])
+    "particle_spacing", "shifting", "shifting_coefficient", "filter_interval"])
 
 FILTER_NONE, FILTER_SHEPARD, FILTER_MEAN = 0, 1, 2
 
@@ -174,6 +174,17 @@ def _capped_count(pa):
 
 
 @numba.njit(cache=True)
+def filter_due(step_count, period_steps, time_before, time_after, interval_s):
+    """Whether the density filter runs after the step from time_before to time_after [s]
+    (step_count the run's steps so far): every period_steps steps, or, when interval_s
+    [s] > 0, at every step that crosses a multiple of interval_s (from the time alone, so
+    a resumed run filters at the same steps)."""
+    if interval_s > 0.0:
+        return math.floor(time_after / interval_s) > math.floor(time_before / interval_s)
+    return step_count % period_steps == 0
+
+
+@numba.njit(cache=True)
 def advance(pa, prm, nbr_start, nbr, pair_factor, time, dt, t_end, max_steps, step_count,
             counters):
     """Step from `time` to `t_end` [s] (the last step shortened to land on it).
@@ -205,14 +216,16 @@ def advance(pa, prm, nbr_start, nbr, pair_factor, time, dt, t_end, max_steps, st
         step_count += 1
         steps_here += 1
         counters[0] += 1
-        if prm.filter_kind != FILTER_NONE and step_count % prm.filter_period == 0:
+        time_after = time + step if t_end - time - step > 0.0 else t_end
+        if prm.filter_kind != FILTER_NONE and filter_due(step_count, prm.filter_period, time,
+                                                         time_after, prm.filter_interval):
             filter_density(pa.x, pa.z, pa.rho, pa.mass, pa.kind, nbr_start, nbr, pa.fluid_idx,
                            prm.h, prm.period, prm.rho0, prm.c, prm.gx, prm.gz,
                            prm.filter_kind == FILTER_SHEPARD, pa.scratch)
         if prm.shifting != SHIFT_OFF:
             _shift(pa, prm, nbr_start, nbr, step, grad_x, grad_z, divergence, shift_x, shift_z,
                    rho_grad_x, rho_grad_z)
-        time = time + step if t_end - time - step > 0.0 else t_end
+        time = time_after
         counters[6] += _capped_count(pa)
         counters[7] += pa.fluid_idx.shape[0]
         dt = next_time_step(pa, prm, counters)

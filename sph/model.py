@@ -144,6 +144,7 @@ class Model:
             density_diffusion=num.density_diffusion,
             artificial_viscosity=num.artificial_viscosity,
             time_step_factor=num.time_step_factor, filter_period=num.density_filter_period,
+            filter_interval=num.density_filter_interval or 0.0,
             filter_kind=FILTER_KINDS[num.density_filter],
             list_radius=KERNEL_SUPPORT * h * (1.0 + num.neighbour_skin),
             box_x_min=box.x_min, box_z_min=box.z_min, box_x_max=box.x_max, box_z_max=box.z_max,
