@@ -7,10 +7,13 @@ from pathlib import Path
 from cases import CaseError
 
 
-def _threads(value):
+def set_numba_threads(value):
+    """Run numba kernels on `value` threads (None: as configured); returns the count."""
+    import numba
+
     if value:
-        import numba
         numba.set_num_threads(min(value, numba.config.NUMBA_NUM_THREADS))
+    return numba.get_num_threads()
 
 
 def _emit(summary, as_json, keys):
@@ -54,7 +57,7 @@ def cmd_validate_film(args):
 def cmd_validate_dambreak(args):
     from comparison.validation.dambreak import SUMMARY_KEYS, dambreak_case, run_dambreak
 
-    _threads(args.threads)
+    set_numba_threads(args.threads)
     case = dambreak_case(args.spacing, args.case, sound_speed=args.sound_speed,
                          end_time=args.end_time)
     out = Path(args.out or f"results/dambreak_{1e3 * case.sph.particle_spacing:g}mm")
@@ -68,7 +71,7 @@ def cmd_validate_dambreak(args):
 def cmd_validate_collapse(args):
     from comparison.validation.collapse import SUMMARY_KEYS, collapse_case, run_collapse
 
-    _threads(args.threads)
+    set_numba_threads(args.threads)
     case = collapse_case(args.spacing, args.case, across=args.across,
                          sound_speed=args.sound_speed, end_time=args.end_time)
     across = round(case.scene.column_width / case.sph.particle_spacing)
@@ -81,7 +84,7 @@ def cmd_validate_collapse(args):
 def cmd_bench_sph(args):
     from sph.benchmark import run_benchmark
 
-    _threads(args.threads)
+    set_numba_threads(args.threads)
     summary = run_benchmark(args.particles, args.steps, measure_memory=not args.no_memory)
     _emit(summary, args.json, ["particles", "steps", "threads", "particle_steps_per_s",
                                "seconds_per_step", "seconds_per_step_neighbour_search",

@@ -3,6 +3,7 @@ comparison.cli calls register(sub) from build_parser."""
 from pathlib import Path
 
 from cases import CaseError
+from comparison.cli import set_numba_threads
 
 from .common import default_out
 
@@ -29,12 +30,12 @@ def _numbers(text, what):
     return out
 
 
-def _threads(value):
-    import numba
-
-    if value:
-        numba.set_num_threads(min(value, numba.config.NUMBA_NUM_THREADS))
-    return numba.get_num_threads()
+def _parts(text, allowed):
+    """The comma-separated parts of --parts, each one of `allowed` (CaseError otherwise)."""
+    parts = tuple(p.strip() for p in text.split(",") if p.strip())
+    if set(parts) - set(allowed):
+        raise CaseError(f"--parts {text!r}: allowed: {', '.join(allowed)}")
+    return parts
 
 
 def cmd_convergence(args):
@@ -70,11 +71,8 @@ def cmd_convergence(args):
 def cmd_stability(args):
     from .stability_study import run_stability
 
-    threads = _threads(args.threads or 1)
-    parts = tuple(p.strip() for p in args.parts.split(",") if p.strip())
-    unknown = set(parts) - {"time-step", "film", "dem"}
-    if unknown:
-        raise CaseError(f"--parts {args.parts!r}: allowed: time-step, film, dem")
+    threads = set_numba_threads(args.threads or 1)
+    parts = _parts(args.parts, ("time-step", "film", "dem"))
     settings = {}
     if args.layers:
         settings["layers"] = args.layers
@@ -88,11 +86,8 @@ def cmd_stability(args):
 def cmd_tradeoff(args):
     from .tradeoff_study import run_tradeoff
 
-    threads = _threads(args.threads or 1)
-    parts = tuple(p.strip() for p in args.parts.split(",") if p.strip())
-    unknown = set(parts) - {"film", "dambreak", "flume"}
-    if unknown:
-        raise CaseError(f"--parts {args.parts!r}: allowed: film, dambreak, flume")
+    threads = set_numba_threads(args.threads or 1)
+    parts = _parts(args.parts, ("film", "dambreak", "flume"))
     run_tradeoff(Path(args.out or default_out("tradeoff")), quick=args.quick, threads=threads,
                  parts=parts)
     return 0
