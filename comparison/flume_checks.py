@@ -43,6 +43,7 @@ from cases.results import atomic_write_json
 
 from .measure import PEAK_WINDOW_S, pressure_signals
 from .pair import RESTART_UPSTREAM_M, run_pair
+from .solvers import make_solver
 
 NOISE_AVERAGE_S = 0.05
 SETTINGS_LEAD_M = 0.03
@@ -105,19 +106,9 @@ def _signals_row(folder):
             "viscosity_max_pa_s": run["viscosity_max_pa_s"]}
 
 
-def _solver(threads, **fixed):
-    from sph.flume_run import run_flume
-
-    def run_solver(c, out_dir, save_state_at_front_m=None, start_from=None):
-        return run_flume(c, out_dir, progress=False, threads=threads,
-                         save_state_at_front_m=save_state_at_front_m, start_from=start_from,
-                         **fixed)
-    return run_solver
-
-
 def _pair(case, folder, threads):
     if not (folder / "summary.json").exists():
-        run_pair(case, folder, _solver(threads))
+        run_pair(case, folder, make_solver(case, threads=threads, progress=False))
     return json.loads((folder / "summary.json").read_text())
 
 
