@@ -62,8 +62,14 @@ def _write(tmp_path, text, name="tiny.toml"):
     return path
 
 
+# A second case three times as long, so that the kill after the first finished case
+# always lands while a case is running (the poll is 0.2 s, a case several seconds).
+LONGER = TINY.split("[[group]]")[1].replace('name = "mud"', 'name = "longer"').replace(
+    "[10.0, 14.0]", "[12.0]").replace("end_time_s = 0.45", "end_time_s = 1.35")
+
+
 def test_killed_campaign_resumes_without_rerunning_the_finished_case(tmp_path):
-    path = _write(tmp_path, TINY)
+    path = _write(tmp_path, TINY.replace("[10.0, 14.0]", "[10.0]") + "[[group]]" + LONGER)
     out = tmp_path / "out"
     campaign = load_campaign(path)
     first, second = campaign.cases
@@ -84,8 +90,8 @@ def test_killed_campaign_resumes_without_rerunning_the_finished_case(tmp_path):
     summary = out / "cases" / done.case_id / "summary.json"
     stamp = summary.stat().st_mtime_ns
     others = [e for e in campaign.cases if e is not done]
-    if all(case_state(out, e) == "finished" for e in others):
-        pytest.skip("both cases finished before the kill landed: nothing was interrupted")
+    assert not all(case_state(out, e) == "finished" for e in others), \
+        "the kill landed after every case had finished: nothing was interrupted"
 
     outcomes, table = run_campaign(campaign, out, progress=False, report=lambda *_: None)
     statuses = {o.case_id: o.status for o in outcomes}
