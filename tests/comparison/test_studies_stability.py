@@ -66,11 +66,6 @@ def test_tiny_film_sweep_finds_and_records_blow_up(tmp_path):
 
 @pytest.mark.liggghts
 def test_dem_scan_flags_a_large_time_step(tmp_path):
-    from dem_bridge.runner import find_liggghts
-    try:
-        find_liggghts(1)
-    except Exception:
-        pytest.skip("LIGGGHTS not installed")
     from comparison.studies.stability_dem import dem_time_step_scan
     records, passing, first_fail = dem_time_step_scan(tmp_path, fractions=(0.088, 2.0),
                                                       report=lambda *_: None)

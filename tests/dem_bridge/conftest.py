@@ -1,17 +1,9 @@
-"""Shared pieces of the LIGGGHTS-bridge tests: the tiny flume case, the LIGGGHTS skip."""
+"""Shared pieces of the LIGGGHTS-bridge tests: the tiny flume case."""
 import dataclasses
-import shutil
 
 import pytest
 
 import cases
-
-
-def pytest_runtest_setup(item):
-    """Skip tests marked `liggghts` when the executable is not installed."""
-    if item.get_closest_marker("liggghts") and shutil.which("liggghts") is None:
-        pytest.skip("LIGGGHTS is not installed (apt-get install -y --no-install-recommends "
-                    "liggghts)")
 
 
 def tiny_flume(reservoir_mode="finite", obstacle_height=0.004, end_time=0.1):
