@@ -1,7 +1,7 @@
 """Campaign files: which pairs to run, read into a checked list of concrete cases.
 
 A campaign file (TOML) names groups; each group takes one case file, overrides
-some of its tables, and sweeps slopes, seeds (grain ensembles) and one-at-a-time
+some of its tables, and sweeps slopes, seeds (ensembles: grain seeds, mud realizations) and one-at-a-time
 relative changes of material parameters:
 
     name = "quick"
@@ -15,7 +15,7 @@ relative changes of material parameters:
     name = "mud"
     case = "mud_flume"       # shipped case name, or a path relative to this file
     slopes_deg = [6.0, 12.0]
-    seeds = 1                # ensemble members per slope (grains; cases.seeds)
+    seeds = 1                # ensemble members per slope (dem.seed or sph.realization_seed)
     obstacle_height_m = 0.03 # optional: a fixed obstacle, no undisturbed run
     [group.overrides.sph]    # any case-file table: merged key by key, then checked
     particle_spacing_m = 0.005
@@ -31,7 +31,7 @@ from pathlib import Path
 
 from .case import case_from_dict, shipped_case_path
 from .fields import CaseError
-from .seeds import ensemble_seeds
+from .seeds import SMALLEST_SEED, ensemble_seeds
 
 GROUP_KEYS = {"name", "case", "slopes_deg", "seeds", "obstacle_height_m", "overrides",
               "material_factors", "material_factor_slopes_deg"}
@@ -139,9 +139,6 @@ def _group_cases(group, folder, index):
     slopes = _numbers(group.get("slopes_deg", [base.scene.slope_deg]), f"{context}.slopes_deg",
                       *SLOPE_RANGE_DEG)
     members = _whole(group.get("seeds", 1), f"{context}.seeds", 1, MAX_SEEDS)
-    if members > 1 and base.solver != "dem":
-        raise CaseError(f"{context}.seeds = {members}: allowed: 1 for an SPH (mud) group; "
-                        f"ensembles of seeds are for grains")
     obstacle = group.get("obstacle_height_m")
     if obstacle is not None:
         _numbers([obstacle], f"{context}.obstacle_height_m", 1e-6, 10.0)
@@ -156,7 +153,11 @@ def _group_cases(group, folder, index):
         _numbers(values, f"{context}.material_factors.{key}", *FACTOR_RANGE)
     factor_slopes = _numbers(group.get("material_factor_slopes_deg", slopes),
                              f"{context}.material_factor_slopes_deg", *SLOPE_RANGE_DEG)
-    seeds = ensemble_seeds(base.dem.seed, members) if base.solver == "dem" else [None]
+    # grains: dem.seed; mud: sph.realization_seed (round-off-sized start offsets)
+    seed_table, seed_key, first_seed = (("dem", "seed", base.dem.seed) if base.solver == "dem"
+                                        else ("sph", "realization_seed",
+                                              base.sph.realization_seed or SMALLEST_SEED))
+    seeds = ensemble_seeds(first_seed, members) if members > 1 else [None]
 
     def build(slope, seed, member, factor):
         variant = _merge(table, {"scene": {"slope_deg": slope}}, context)
@@ -166,7 +167,7 @@ def _group_cases(group, folder, index):
             variant["material"][key] = table["material"][key] * value
             label += f"_{key}_x{_label(value)}"
         if seed is not None and members > 1:
-            variant["dem"] = {**variant.get("dem", {}), "seed": seed}
+            variant[seed_table] = {**variant.get(seed_table, {}), seed_key: seed}
             label += f"_seed{member}"
         variant["name"] = label
         try:

@@ -24,7 +24,12 @@ class SphNumerics:
     (sph.shifting: each step the fluid particles move down the concentration
     gradient by A h |u| dt grad C, tangentially at a free surface) or
     "fickian-taylor" (the same, and the density corrected to the new position),
-    and its coefficient A [-] (particle_shifting_coefficient).
+    and its coefficient A [-] (particle_shifting_coefficient); realization_seed: None
+    for the lattice as built, or an integer: every fluid particle starts moved by a
+    seeded uniform offset of at most sph.model.REALIZATION_OFFSET_SPACINGS (1e-6) delta,
+    at t = 0 or at the state a run starts from. Runs differing only in the seed are
+    realizations of one case: how far they spread measures how much round-off-sized
+    differences grow (the impact peak of a splashing front is one such quantity).
     """
 
     particle_spacing: float = quantity("particle_spacing_m", "m", low=1e-5, high=1.0)
@@ -63,6 +68,8 @@ class SphNumerics:
                                       default="off")
     particle_shifting_coefficient: float = quantity("particle_shifting_coefficient", "",
                                                     low=0.0, high=10.0, default=2.0)
+    realization_seed: int | None = quantity("realization_seed", "count", low=0, high=2**31 - 1,
+                                            optional=True)
 
     def __post_init__(self):
         check_dataclass(self, "sph")

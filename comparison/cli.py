@@ -114,9 +114,6 @@ def cmd_run(args):
         case = case.with_scene(slope_deg=args.slope)
     if args.end_time:
         case = case.with_run(end_time=args.end_time)
-    if (args.seed is not None or args.seeds) and case.solver != "dem":
-        raise CaseError(f"--seed/--seeds: only grain cases (LIGGGHTS) take a seed; {args.case} "
-                        f"is run by {case.solver}, which is deterministic")
     if args.seed is not None:
         from comparison.ensemble import with_seed
         case = with_seed(case, args.seed)
@@ -369,9 +366,11 @@ def build_parser():
     run.add_argument("--threads", type=int, help="numba threads")
     run.add_argument("--ranks", type=int, help="MPI ranks of a LIGGGHTS flow run")
     run.add_argument("--seed", type=int, help="grains: dem.seed of the LIGGGHTS decks "
-                     "(insertion and bed; the primes >= it are used)")
-    run.add_argument("--seeds", type=int, help="grains: run the pair with this many seeds "
-                     "into OUT/seed_1 ... and write OUT/ensemble.json (mean, std of each key)")
+                     "(insertion and bed; the primes >= it are used); mud: "
+                     "sph.realization_seed (start positions moved by <= 1e-6 spacing)")
+    run.add_argument("--seeds", type=int, help="run the pair with this many seeds (grains) "
+                     "or realizations (mud) into OUT/seed_1 ... and write OUT/ensemble.json "
+                     "(mean, std of each key)")
     run.add_argument("--quiet", action="store_true", help="no progress bar")
     run.add_argument("--json", action="store_true", help="last stdout line: one JSON object")
     run.set_defaults(func=cmd_run)

@@ -2,7 +2,10 @@
 
 DEM is chaotic: two runs that differ only in the seed of their random insertion
 (and of the bed's row offsets, dem.seed reaches every random choice of the
-LIGGGHTS decks) differ in every measured quantity. `flume run CASE --seeds N`
+LIGGGHTS decks) differ in every measured quantity. An SPH run is deterministic, but
+a splashing front amplifies round-off-sized differences: its seed is
+sph.realization_seed (start positions moved by at most 1e-6 spacing), and the
+ensemble's spread is how far apart such runs end. `flume run CASE --seeds N`
 runs the pair N times into OUT/seed_1 ... OUT/seed_N and writes
 OUT/ensemble.json: for every numeric summary key (nested tables flattened as
 `table.key`), the number of finite values, the mean, the sample standard
@@ -11,7 +14,7 @@ minimum and maximum; for every text key, the count of each value (the regime
 of each seed, for instance). OUT/ensemble.csv holds one row per seed.
 
 Seeds: seed k (k = 1..N) is the smallest prime >= base + SEED_STRIDE (k - 1), base
-the case's dem.seed; a deck draws its own seeds as consecutive primes from
+the case's dem.seed (sph.realization_seed, or 10007); a deck draws its own seeds as consecutive primes from
 there (a few dozen), so a stride of SEED_STRIDE keeps the runs' seed sets apart.
 """
 import math
@@ -21,16 +24,27 @@ import numpy as np
 
 from cases import CaseError
 from cases.results import atomic_write_json, atomic_write_text
-from cases.seeds import ensemble_seeds
+from cases.seeds import SMALLEST_SEED, ensemble_seeds
 
 def with_seed(case, seed):
-    """The case with dem.seed = seed (a grain case; CaseError otherwise)."""
+    """The case with dem.seed = seed (a grain case) or sph.realization_seed = seed (an
+    SPH case); CaseError for a case with neither table."""
     import dataclasses
 
-    if case.dem is None:
-        raise CaseError(f"seed = {seed!r}: only grain cases (a [dem] table) take a seed; "
-                        f"{case.name} is run by {case.solver}")
-    return case.replace(dem=dataclasses.replace(case.dem, seed=int(seed)))
+    if case.dem is not None:
+        return case.replace(dem=dataclasses.replace(case.dem, seed=int(seed)))
+    if case.sph is not None:
+        return case.with_sph(realization_seed=int(seed))
+    raise CaseError(f"seed = {seed!r}: only cases with a [dem] or [sph] table take a seed; "
+                    f"{case.name} is run by {case.solver}")
+
+
+def base_seed(case):
+    """The seed an ensemble of the case starts from: dem.seed, else
+    sph.realization_seed, else the smallest seed (cases.seeds.SMALLEST_SEED)."""
+    if case.dem is not None:
+        return case.dem.seed
+    return (case.sph.realization_seed if case.sph is not None else None) or SMALLEST_SEED
 
 
 def flatten(summary, prefix=""):
@@ -89,7 +103,7 @@ def run_seed_ensemble(case, out_dir, count, run_one, progress=print):
     Returns the ensemble.json content.
     """
     out = Path(out_dir)
-    seeds = ensemble_seeds(case.dem.seed if case.dem is not None else 0, int(count))
+    seeds = ensemble_seeds(base_seed(case), int(count))
     with_seed(case, seeds[0])  # refuses a case without [dem] before any work
     summaries, rows = [], []
     result = {}

@@ -16,7 +16,7 @@ from pathlib import Path
 import numpy as np
 
 from cases.flume_sensors import (ARRIVAL_THICKNESS_SPACINGS, DEFAULT_SENSOR_THICKNESS_SPACINGS,
-                                 PLATEAU_CHECK_INTERVAL_S,
+                                 PLATEAU_CHECK_INTERVAL_S, PROFILE_INTERVAL_S,
                                  PLATEAU_TOLERANCE, PLATEAU_WINDOW_S, flume_sensors,
                                  plateau_holds, wall_sensor_name)
 from cases.results import atomic_write_json
@@ -112,6 +112,22 @@ class MassBooks:
                 "fluid_particles": int(fluid.size)}
 
 
+class StopClock:
+    """Operation that does nothing every interval_s [s]: the run loop lands a step on each
+    of its instants. Every flume run has it at the wall profile's interval, so that the
+    run without obstacle stops (and shortens steps) exactly where the run with one does:
+    the two take the same steps until the flow reaches the obstacle, and the obstacle
+    run restarted from the undisturbed state continues the same trajectory (without it
+    their fronts differed by 3e-5 m, 0.006 spacings, after 0.09 s, and the impact peak
+    by 2 %)."""
+
+    def __init__(self, interval_s):
+        self.schedule = Schedule(interval_s)
+
+    def apply(self, model):
+        return {}
+
+
 class SaveStateAtFront:
     """Operation: the first time the surge front (cases.sensors.SurgeFront) is at or past
     x_front [m], save the model's state to path (with path + '.json': time, front)."""
@@ -159,7 +175,8 @@ def run_flume(case, out_dir, allow_coarse=False, sensor_thicknesses=None, progre
         sensor_thicknesses = (DEFAULT_SENSOR_THICKNESS_SPACINGS * spacing,)
     model, results = start_run(case, out_dir, allow_coarse, threads)
     wall = boundary_rows(case.sph.smoothing_ratio) * spacing
-    operations = [Outflow(scene.bed_end, -wall, case.run.sample_interval)]
+    operations = [Outflow(scene.bed_end, -wall, case.run.sample_interval),
+                  StopClock(PROFILE_INTERVAL_S)]
     if scene.reservoir_mode == "constant-head":
         block = scene.fluid_blocks()[0].shape
         operations.append(ConstantHeadReservoir(block, spacing, model.prm.rho0, model.prm.c,

@@ -29,6 +29,9 @@ FILTER_KINDS = {"none": FILTER_NONE, "shepard": FILTER_SHEPARD, "mean": FILTER_M
 # Below this many particles a step takes tens of microseconds and waking a second
 # thread costs more than it saves (and much more when the cores are shared).
 SERIAL_BELOW_PARTICLES = 5000
+# offset of a realization's start positions (SphNumerics.realization_seed), in spacings:
+# a round-off-sized difference (1e-6 delta, far above double precision's 1e-16 relative)
+REALIZATION_OFFSET_SPACINGS = 1e-6
 
 
 @contextmanager
@@ -90,6 +93,7 @@ class Model:
         self.prm = params
         self.report = report
         self.ids = ids
+        self.realization_seed = None
         self.time_s = time_s
         self.step_count = 0
         self.counters = np.zeros(len(COUNTER_NAMES), dtype=np.int64)
@@ -159,8 +163,25 @@ class Model:
         model = cls(pa, params, report, ids=np.arange(n))
         if threads:
             model.threads = threads
+        model.realization_seed = num.realization_seed
+        model.perturb_positions()
         model.reorder()
         return model
+
+    def perturb_positions(self):
+        """Move every fluid particle by a uniform random offset in [-a, a] in x and in z,
+        a = REALIZATION_OFFSET_SPACINGS delta, drawn from realization_seed in the order
+        of the particle ids (the same seed moves the same particle alike whatever the
+        array order); nothing when the seed is None. The rates are left as they are:
+        the offsets are far below what one step moves a particle."""
+        if self.realization_seed is None:
+            return
+        rng = np.random.default_rng(self.realization_seed)
+        fluid = self.pa.fluid_idx
+        by_id = fluid[np.argsort(self.ids[fluid], kind="stable")]
+        amplitude = REALIZATION_OFFSET_SPACINGS * self.report.particle_spacing
+        self.pa.x[by_id] += rng.uniform(-amplitude, amplitude, by_id.size)
+        self.pa.z[by_id] += rng.uniform(-amplitude, amplitude, by_id.size)
 
     # stepping -----------------------------------------------------------------------------
     def _rebuild(self):

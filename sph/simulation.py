@@ -124,13 +124,14 @@ class Simulation:
             model.advance_to(target)
             return
         steps = max(s.average_steps for s in averaging)
-        lead = target - (steps - 1) * model.dt
-        if lead > model.time_s + 1e-12:
-            model.advance_to(lead)
+        # the steps are the ones advance_to(target) would take: counted, never shortened
+        # to an extra stop, so that a run with such sensors (the obstacle run) steps as one
+        # without (the undisturbed run) until their flows differ
+        before = math.ceil((target - model.time_s) / model.dt - 1e-9) - (steps - 1)
+        if before > 0:
+            model.advance_to(target, max_steps=before)
         while model.time_s < target - 1e-12:
-            # the last step lands on target rather than leaving a sliver
-            t_next = target if target - model.time_s < 1.05 * model.dt else model.time_s + model.dt
-            model.advance_to(t_next, max_steps=1)
+            model.advance_to(target, max_steps=1)
             if model.time_s < target - 1e-12:
                 view = model.view()
                 for sensor in averaging:
@@ -188,6 +189,8 @@ class Simulation:
         earlier_series_folder/sensors up to that time so that they cover the whole run;
         the others begin at the state's time."""
         graft_fluid_state(self.model, state_path, new_solids)
+        # a realization differs from its siblings from where it starts
+        self.model.perturb_positions()
         t = self.model.time_s
         import pandas as pd
 

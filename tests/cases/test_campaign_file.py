@@ -39,9 +39,23 @@ def test_grain_seeds_are_distinct_primes_above_the_case_seed():
     assert seeds == ensemble_seeds(seeds[0], 3)  # members a stride apart: disjoint deck seeds
 
 
+def test_mud_seeds_are_realization_seeds_of_one_case():
+    campaign = campaign_from_dict({"name": "c", "group": [_mud_group(seeds=3)]})
+    by_slope = {}
+    for c in campaign.cases:
+        by_slope.setdefault(c.case.scene.slope_deg, []).append(c)
+    for members in by_slope.values():
+        seeds = [c.case.sph.realization_seed for c in members]
+        assert [c.ensemble_member for c in members] == [1, 2, 3]
+        assert seeds == ensemble_seeds(seeds[0], 3) and len(set(seeds)) == 3
+        # nothing else differs between the members
+        assert len({c.case.with_sph(realization_seed=None).replace(name="member")
+                    for c in members}) == 1
+
+
 @pytest.mark.parametrize("group, message", [
     (_mud_group(slopes_deg=[75.0]), "slopes_deg: value 75.0 out of range"),
-    (_mud_group(seeds=2), "seeds = 2: allowed: 1 for an SPH"),
+    (_mud_group(seeds=0), "seeds"),
     (_mud_group(material_factors={"friction": [0.9]}), "material_factors.friction: not a "
      "parameter"),
     (_mud_group(material_factors={"yield_stress_pa": [0.0]}), "out of range"),

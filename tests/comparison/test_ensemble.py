@@ -52,9 +52,10 @@ def test_the_seed_reaches_the_fill_and_flow_decks():
     assert min(_seed_words(flow_deck(steady, 1000))) >= b  # the re-injection's insertion too
 
 
-def test_with_seed_refuses_a_fluid_case():
-    with pytest.raises(cases.CaseError, match="only grain cases"):
-        with_seed(cases.load_case("film_hb"), 10007)
+def test_with_seed_of_an_sph_case_is_its_realization_seed():
+    case = with_seed(cases.load_case("film_hb"), 10007)
+    assert case.sph.realization_seed == 10007
+    assert case.with_sph(realization_seed=None) == cases.load_case("film_hb")
 
 
 def test_statistics_against_numpy():

@@ -93,3 +93,24 @@ def test_a_state_with_fluid_where_the_obstacle_goes_is_refused(runs):
     obstacle = [s for s in case.scene.solids(wall) if s.role == "obstacle"]
     with pytest.raises(ValueError, match="solid 'obstacle'"):
         graft_fluid_state(model, runs / "free" / STATE_AT_FRONT, obstacle)
+
+
+@pytest.mark.parametrize("sample_interval", [0.002, 0.0005])
+def test_runs_with_and_without_obstacle_step_alike_until_the_flow_gets_there(
+        tmp_path, sample_interval):
+    # the wall profile samples every 1 ms with 10-step averages: neither its instants nor
+    # its averaging may change the steps of the obstacle run (sph.flume_run.StopClock,
+    # sph.simulation.Simulation._advance), or a restarted obstacle run would not continue
+    # the trajectory of the run from t = 0 (they differed by 2 % in P_peak)
+    def case(height):
+        return tiny_case(height, end_time=0.08).with_run(sample_interval=sample_interval)
+
+    fronts = []
+    for name, height in (("free", None), ("obstacle", 0.025)):
+        run_flume(case(height), tmp_path / name, progress=False, stop_on_plateau=False)
+        fronts.append(pd.read_csv(tmp_path / name / "sensors" / "front.csv").to_numpy())
+        run = json.loads((tmp_path / name / "run.json").read_text())
+        fronts[-1] = (fronts[-1], run["steps"])
+    (a, steps_a), (b, steps_b) = fronts
+    assert steps_a == steps_b
+    assert np.array_equal(a, b)
