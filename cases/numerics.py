@@ -11,8 +11,10 @@ class SphNumerics:
     particle_spacing delta [m]; smoothing_ratio h_s / delta [-]; sound_speed c [m/s]
     and viscosity_max eta_max [Pa s] (None: derived from the scene, and the run says
     how); time_step_factor (the 0.25 of the time-step rule); density_diffusion delta
-    coefficient [-] of the diffusive continuity term; density_filter kind and period
-    [steps]; artificial_viscosity alpha [-] (0: none, the source's choice);
+    coefficient [-] of the diffusive continuity term; density_filter kind, its
+    schedule ("time": at multiples of density_filter_interval_s [s], by default
+    density_filter_period_steps x 0.25 h / c; "steps": every density_filter_period_steps
+    steps); artificial_viscosity alpha [-] (0: none, the source's choice);
     neighbour_skin [fraction of h_s] of the Verlet list; regularisation_accuracy:
     the share of the mean shear rate below which the default eta_max stops
     representing the yield stress; min_layers across the film or gate opening;
@@ -45,9 +47,15 @@ class SphNumerics:
                                    default="shepard")
     density_filter_period: int = quantity("density_filter_period_steps", "count", low=1,
                                           high=100000, default=20)
-    # in simulated time instead of steps: the filter's smoothing per second then does not
-    # change with the time step (P_peak moved 25 % between factors 0.25 and 0.125 with a
-    # period in steps; README, numerical studies)
+    # "time" (the default): the filter runs at multiples of density_filter_interval_s, by
+    # default density_filter_period_steps nominal acoustic steps (0.25 h / c each), so it
+    # does not move with the time-step factor or with the step a run happens to take;
+    # "steps": every density_filter_period_steps steps taken. Counted in steps, the
+    # filter's phase against the impact set P_max: at 2.5 mm it read 760, 1374 and
+    # 941 Pa at factors 0.25, 0.125, 0.0625, against 1835, 2013, 1977 Pa in time
+    # (README, numerical studies)
+    density_filter_schedule: str = quantity("density_filter_schedule", "",
+                                            choices=("time", "steps"), default="time")
     density_filter_interval: float | None = quantity("density_filter_interval_s", "s",
                                                      low=0.0, high=10.0, low_inclusive=False,
                                                      optional=True)

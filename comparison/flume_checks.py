@@ -5,7 +5,9 @@ figures and writing them to OUT/<check>.json:
       the pair with the obstacle run restarted from the undisturbed state (front 0.2 m
       upstream of the obstacle) against the same obstacle run from t = 0: P_peak,
       P_plateau, impact time, the filtered global pressure's max and rms difference,
-      wall time and particle-steps of either obstacle run.
+      wall time and particle-steps of either obstacle run; and RESTART_REALIZATIONS
+      realizations of the restarted run (sph.realization_seed), whose spread is the
+      scale the restart's differences are judged against.
   python -m comparison.flume_checks inflow   [--spacing M] [--slope DEG] [--out DIR]
       the constant-head reservoir pair (the restart check's, run if missing) against the
       inflow-buffer pair at the reservoir's measured discharge: front velocity, h,
@@ -47,6 +49,7 @@ from .solvers import make_solver
 
 NOISE_AVERAGE_S = 0.05
 SETTINGS_LEAD_M = 0.03
+RESTART_REALIZATIONS = 3
 SETTINGS_WINDOW_S = 0.3
 STUDY_SOUND_SPEED_M_S = 150.0
 STUDY_VISCOSITY_MAX_PA_S = 1000.0
@@ -113,7 +116,7 @@ def _pair(case, folder, threads):
 
 
 def check_restart(spacing, slope_deg, out, threads=1, end_time=2.0):
-    from sph.flume_run import run_flume
+    from sph.flume_run import STATE_AT_FRONT, run_flume
 
     case = base_case(spacing, slope_deg, end_time)
     pair_dir = out / "reservoir_pair"
@@ -132,6 +135,23 @@ def check_restart(spacing, slope_deg, out, threads=1, end_time=2.0):
         result["difference"][key + "_relative"] = restarted[key] / full[key] - 1.0
     result["difference"]["impact_time_s"] = restarted["impact_time_s"] - full["impact_time_s"]
     result["difference"]["p_peak_time_s"] = restarted["p_peak_time_s"] - full["p_peak_time_s"]
+    from cases.seeds import SMALLEST_SEED, ensemble_seeds
+
+    state = pair_dir / "undisturbed" / STATE_AT_FRONT
+    realizations = []
+    for k, seed in enumerate(ensemble_seeds(SMALLEST_SEED, RESTART_REALIZATIONS), start=1):
+        folder = out / f"restarted_realization_{k}"
+        if not (folder / "run.json").exists():
+            run_flume(obstacle_case.with_sph(realization_seed=seed), folder, progress=False,
+                      threads=threads, start_from=state)
+        realizations.append(_signals_row(folder))
+    spread = {}
+    for key in ("p_peak_pa", "p_plateau_pa", "impact_time_s"):
+        values = np.array([r[key] for r in realizations + [restarted]])
+        spread[key] = {"values": values.tolist(), "std": float(values.std(ddof=1)),
+                       "relative_std": float(values.std(ddof=1) / abs(values.mean()))
+                       if key != "impact_time_s" else None}
+    result["restarted_realizations"] = spread
     result["wall_time_saved_fraction"] = 1.0 - restarted["wall_time_s"] / full["wall_time_s"]
     result["particle_steps_saved_fraction"] = 1.0 - restarted["particle_steps"] / \
         full["particle_steps"]

@@ -50,3 +50,25 @@ def viscosity_max(case):
                                         material.flow_index, math.inf)
     return Choice(eta, f"apparent viscosity at {critical:.3g} 1/s = {accuracy:g} x the mean "
                        f"shear rate u/h = {mean_shear:.3g} 1/s (yield stress represented above it)")
+
+
+# the time-step factor of the default rule: one nominal acoustic step is this x h / c
+NOMINAL_TIME_STEP_FACTOR = 0.25
+
+
+def density_filter_interval(case, smoothing_length, sound_speed):
+    """Seconds between density filters (0.0: counted in steps instead, schedule "steps"):
+    the case's density_filter_interval_s, else density_filter_period_steps nominal
+    acoustic steps, period x NOMINAL_TIME_STEP_FACTOR x h / c [s]."""
+    num = case.sph
+    if num.density_filter == "none":
+        return Choice(0.0, "no density filter")
+    if num.density_filter_schedule == "steps":
+        return Choice(0.0, f"every {num.density_filter_period} steps taken")
+    if num.density_filter_interval is not None:
+        return Choice(num.density_filter_interval, "set in the case "
+                      "(sph.density_filter_interval_s)")
+    value = num.density_filter_period * NOMINAL_TIME_STEP_FACTOR * smoothing_length / \
+        sound_speed
+    return Choice(value, f"{num.density_filter_period} nominal acoustic steps "
+                         f"({NOMINAL_TIME_STEP_FACTOR:g} h / c each), whatever step is taken")

@@ -228,6 +228,7 @@ def run_flume(case, out_dir, allow_coarse=False, sensor_thicknesses=None, progre
         "particle_steps_per_s": outcome.particle_steps_per_s,
         "fluid_particles_final": int(model.pa.fluid_idx.size),
         "sound_speed_m_s": model.prm.c, "viscosity_max_pa_s": model.prm.viscosity_max,
+        "density_filter_interval_s": model.prm.filter_interval or None,
         "reservoir_mode": scene.reservoir_mode, "started_from": started_from,
         "stop_rule": ({"kind": simulation.steady.what, "series": simulation.steady.series.path.stem,
                        "column": simulation.steady.series.columns[simulation.steady.column],

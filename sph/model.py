@@ -61,6 +61,7 @@ class NumericsReport:
 
     sound_speed: defaults.Choice
     viscosity_max: defaults.Choice
+    density_filter_interval: defaults.Choice
     smoothing_length: float
     particle_spacing: float
     fluid_particles: int
@@ -72,7 +73,10 @@ class NumericsReport:
                 f"{self.boundary_particles} wall particles",
                 f"speed of sound c = {self.sound_speed.value:g} m/s: {self.sound_speed.reason}",
                 f"viscosity ceiling eta_max = {self.viscosity_max.value:g} Pa s: "
-                f"{self.viscosity_max.reason}"]
+                f"{self.viscosity_max.reason}",
+                f"density filter: " + (f"every {self.density_filter_interval.value:.4g} s: "
+                                       if self.density_filter_interval.value > 0 else "")
+                + self.density_filter_interval.reason]
 
 
 def check_resolution(case, allow_coarse):
@@ -120,6 +124,8 @@ class Model:
         h = num.smoothing_ratio * spacing
         c = defaults.sound_speed(case)
         eta_max = defaults.viscosity_max(case)
+        filter_interval = defaults.density_filter_interval(case, num.smoothing_ratio * spacing,
+                                                           c.value)
         pset = build_particles(scene, spacing, num.smoothing_ratio)
         gx, gz = scene.gravity()
         wall = boundary_rows(num.smoothing_ratio) * spacing
@@ -148,7 +154,7 @@ class Model:
             density_diffusion=num.density_diffusion,
             artificial_viscosity=num.artificial_viscosity,
             time_step_factor=num.time_step_factor, filter_period=num.density_filter_period,
-            filter_interval=num.density_filter_interval or 0.0,
+            filter_interval=filter_interval.value,
             filter_kind=FILTER_KINDS[num.density_filter],
             list_radius=KERNEL_SUPPORT * h * (1.0 + num.neighbour_skin),
             box_x_min=box.x_min, box_z_min=box.z_min, box_x_max=box.x_max, box_z_max=box.z_max,
@@ -158,7 +164,7 @@ class Model:
             repulsion_strength=num.wall_repulsion_strength * c.value**2,
             particle_spacing=spacing, shifting=SHIFTING_KINDS[num.particle_shifting],
             shifting_coefficient=num.particle_shifting_coefficient)
-        report = NumericsReport(c, eta_max, h, spacing, int(pa.fluid_idx.size),
+        report = NumericsReport(c, eta_max, filter_interval, h, spacing, int(pa.fluid_idx.size),
                                 int(pa.boundary_idx.size))
         model = cls(pa, params, report, ids=np.arange(n))
         if threads:

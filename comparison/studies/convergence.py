@@ -13,10 +13,14 @@ its H is given to every finer spacing (snapped again to each lattice by the pair
 runner; the height used is in the table). Every obstacle run starts at t = 0.
 
 P_max is the maximum of the 5 ms-filtered global wall sensor's pressure over the run
-(comparison.measure.pressure_signals), per thickness. Fits: convergence_fit (P0 + a d^p,
-p fitted from 3 spacings up, else p = 1). The working resolution is the coarsest
-spacing unless given; the correction is fitted from its P_max to the extrapolated P0
-over every (slope, thickness).
+(comparison.measure.pressure_signals), per thickness. The same fits are made for two
+quantities of the global sensor that a wall's design uses besides the spike: P_max
+filtered over 20 ms (comparison.measure.REGIME_WINDOW_S, the flow's time scale: the
+impact of a weakly compressible fluid rings for a few acoustic times, which the 5 ms
+filter keeps and which moves with the resolution) and P_plateau. Fits: convergence_fit
+(P0 + a d^p, p fitted from 3 spacings up, else p = 1). The working resolution is the
+coarsest spacing unless given; the correction is fitted from its P_max to the
+extrapolated P0 over every (slope, thickness).
 """
 import dataclasses
 import math
@@ -34,6 +38,9 @@ from .common import (machine_facts, machine_line, pyplot, save_figure, strict_js
 from .convergence_fit import combine_limits, fit_correction, fit_limit
 
 WALL_SENSORS = ("global", "foot", "centre", "top")
+# quantity key of the points table -> what it is (all of the global sensor but p_max)
+QUANTITIES = {"p_max": "P_max (5 ms filter)", "p_max_20ms": "P_max (20 ms filter)",
+              "p_plateau": "P_plateau"}
 # the shortened flume of --quick: the tiny campaign's scene of tests/comparison
 QUICK_OVERRIDES = {"scene": {"reservoir_length_m": 0.2, "obstacle_position_m": 0.45,
                              "bed_length_after_obstacle_m": 0.05},
@@ -122,9 +129,10 @@ def check_spacings(campaign):
 
 
 def measure_case(folder, spacing, thickness_spacings):
-    """{k: {sensor: P_max [Pa]}} of a finished case folder, per thickness k [spacings],
-    from the obstacle run's wall series; missing series give NaN."""
-    from comparison.measure import pressure_signals
+    """{k: {column: value [Pa]}} of a finished case folder, per thickness k [spacings],
+    from the obstacle run's wall series: p_max_<sensor> for every wall sensor, and
+    p_max_20ms_global, p_plateau_global (QUANTITIES); missing series give NaN."""
+    from comparison.measure import REGIME_WINDOW_S, lowpass, pressure_signals
 
     out = {}
     for k in thickness_spacings:
@@ -133,12 +141,15 @@ def measure_case(folder, spacing, thickness_spacings):
             path = Path(folder) / "obstacle" / "sensors" / \
                 f"{wall_sensor_name(name, k * spacing, spacing)}.csv"
             if not path.exists():
-                out[k][name] = float("nan")
+                out[k][f"p_max_{name}"] = float("nan")
                 continue
             frame = pd.read_csv(path)
-            signals, _ = pressure_signals(frame["time_s"].to_numpy(),
-                                          frame["pressure_pa"].to_numpy())
-            out[k][name] = signals["p_max_pa"]
+            t, p = frame["time_s"].to_numpy(), frame["pressure_pa"].to_numpy()
+            signals, _ = pressure_signals(t, p)
+            out[k][f"p_max_{name}"] = signals["p_max_pa"]
+            if name == "global":
+                out[k]["p_max_20ms_global"] = float(np.max(lowpass(t, p, REGIME_WINDOW_S)))
+                out[k]["p_plateau_global"] = signals["p_plateau_pa"]
     return out
 
 
@@ -176,23 +187,25 @@ def collect_points(campaign, out, thickness_spacings):
                    "obstacle_height_m": get("obstacle_height_m"),
                    "pair_wall_time_s": get("pair_wall_time_s"),
                    "particles": get("particles")}
-            for name in WALL_SENSORS:
-                row[f"p_max_{name}_pa"] = measured.get(k, {}).get(name, float("nan"))
+            columns = [f"p_max_{name}" for name in WALL_SENSORS] + [
+                f"{q}_global" for q in QUANTITIES if q != "p_max"]
+            for column in columns:
+                row[f"{column}_pa"] = measured.get(k, {}).get(column, float("nan"))
             rows.append(row)
     return pd.DataFrame(rows)
 
 
-def fit_points(points, working_spacing, exponent=None, sensor="global"):
-    """Per (slope, k) LimitFits of P_max against spacing, the combined limit per slope and
-    the correction. Returns (fits table rows, per-slope combined dicts, correction dict or
-    None)."""
-    column = f"p_max_{sensor}_pa"
+def fit_points(points, working_spacing, exponent=None, sensor="global", quantity="p_max"):
+    """Per (slope, k) LimitFits of a quantity (QUANTITIES; default P_max) against spacing,
+    the combined limit per slope and the correction. Returns (fits table rows, per-slope
+    combined dicts, correction dict or None)."""
+    column = f"{quantity}_{sensor}_pa"
     fits, combined, pairs = [], [], []
     for slope, of_slope in points.groupby("slope_deg"):
         fitted, linear_limits = [], []
         for k, group in of_slope.groupby("sensor_thickness_spacings"):
             good = group[np.isfinite(group[column])]
-            row = {"slope_deg": slope, "sensor_thickness_spacings": k,
+            row = {"slope_deg": slope, "sensor_thickness_spacings": k, "quantity": quantity,
                    "spacings_used": int(good["particle_spacing_m"].nunique())}
             try:
                 fit = fit_limit(good["particle_spacing_m"], good[column], exponent)
@@ -205,13 +218,15 @@ def fit_points(points, working_spacing, exponent=None, sensor="global"):
             fitted.append(fit)
             linear_limits.append(linear.limit)
             pairs.append((p_work, fit.limit))
-            fits.append({**row, **dataclasses.asdict(fit), "linear_limit": linear.limit,
+            fits.append({**row, **dataclasses.asdict(fit),
+                         "linear_limit": linear.limit,
                          "linear_limit_stderr": linear.limit_stderr,
                          "working_spacing_m": working_spacing, "p_max_working_pa": p_work,
                          "extrapolated_over_working": fit.limit / p_work if p_work else
                          float("nan")})
         if fitted:
-            combined.append({"slope_deg": slope, **combine_limits(fitted, linear_limits),
+            combined.append({"slope_deg": slope, "quantity": quantity,
+                             **combine_limits(fitted, linear_limits),
                              "thicknesses": len(fitted)})
     correction = None
     usable = [(w, e) for w, e in pairs if math.isfinite(w) and math.isfinite(e)]
@@ -220,31 +235,37 @@ def fit_points(points, working_spacing, exponent=None, sensor="global"):
     return fits, combined, correction
 
 
-def _plot(path, points, fits, correction, sensor="global"):
+def _plot(path, points, fits_by_quantity, correction, sensor="global"):
     plt = pyplot()
-    fig, (ax, bx) = plt.subplots(1, 2, figsize=(10, 4.2))
-    column = f"p_max_{sensor}_pa"
+    panels = len(fits_by_quantity) + 1
+    fig, axes = plt.subplots(1, panels, figsize=(4.6 * panels, 4.2))
     colours = plt.rcParams["axes.prop_cycle"].by_key()["color"]
-    for n, fit in enumerate(f for f in fits if "limit" in f):
-        colour = colours[n % len(colours)]
-        mine = points[(points["slope_deg"] == fit["slope_deg"]) &
-                      (points["sensor_thickness_spacings"] == fit["sensor_thickness_spacings"])]
-        d = mine["particle_spacing_m"].to_numpy()
-        ax.plot(d * 1e3, mine[column], "o", color=colour,
-                label=f"{fit['slope_deg']:g} deg, L_c = {fit['sensor_thickness_spacings']:g} "
-                      f"delta: P0 = {fit['limit']:.0f} Pa, p = {fit['exponent']:.2g}")
-        grid = np.linspace(0.0, np.nanmax(d), 50)
-        ax.plot(grid * 1e3, fit["limit"] + fit["coefficient"] * grid ** fit["exponent"], "-",
-                color=colour, lw=1)
-        err = fit["limit_stderr"] if math.isfinite(fit["limit_stderr"]) else 0.0
-        ax.errorbar([0.0], [fit["limit"]], yerr=[err], fmt="s", color=colour, capsize=3)
-        bx.plot(fit["p_max_working_pa"], fit["limit"], "o", color=colour)
-    ax.set_xlabel("particle spacing [mm]")
-    ax.set_ylabel(f"P_max ({sensor} sensor) [Pa]")
-    ax.set_xlim(left=-0.1)
-    if any("limit" in f for f in fits):
-        ax.legend(fontsize=6)
-    ax.set_title("P_max against spacing; squares: extrapolated to 0", fontsize=9)
+    for ax, (quantity, fits) in zip(axes, fits_by_quantity.items()):
+        column = f"{quantity}_{sensor}_pa"
+        for n, fit in enumerate(f for f in fits if "limit" in f):
+            colour = colours[n % len(colours)]
+            mine = points[(points["slope_deg"] == fit["slope_deg"]) &
+                          (points["sensor_thickness_spacings"] ==
+                           fit["sensor_thickness_spacings"])]
+            d = mine["particle_spacing_m"].to_numpy()
+            ax.plot(d * 1e3, mine[column], "o", color=colour,
+                    label=f"{fit['slope_deg']:g} deg, L_c = "
+                          f"{fit['sensor_thickness_spacings']:g} delta: P0 = "
+                          f"{fit['limit']:.0f} Pa, p = {fit['exponent']:.2g}")
+            grid = np.linspace(0.0, np.nanmax(d), 50)
+            ax.plot(grid * 1e3, fit["limit"] + fit["coefficient"] * grid ** fit["exponent"],
+                    "-", color=colour, lw=1)
+            err = fit["limit_stderr"] if math.isfinite(fit["limit_stderr"]) else 0.0
+            ax.errorbar([0.0], [fit["limit"]], yerr=[err], fmt="s", color=colour, capsize=3)
+        ax.set_xlabel("particle spacing [mm]")
+        ax.set_ylabel(f"{QUANTITIES[quantity]}, {sensor} sensor [Pa]")
+        ax.set_xlim(left=-0.1)
+        if any("limit" in f for f in fits):
+            ax.legend(fontsize=6)
+        ax.set_title(f"{QUANTITIES[quantity]} against spacing; squares: at 0", fontsize=9)
+    bx = axes[-1]
+    for n, fit in enumerate(f for f in fits_by_quantity["p_max"] if "limit" in f):
+        bx.plot(fit["p_max_working_pa"], fit["limit"], "o", color=colours[n % len(colours)])
     if correction:
         lo, hi = bx.get_xlim()
         x = np.linspace(lo, hi, 10)
@@ -255,7 +276,7 @@ def _plot(path, points, fits, correction, sensor="global"):
         bx.legend(fontsize=7)
     bx.set_xlabel("P_max at the working spacing [Pa]")
     bx.set_ylabel("extrapolated P0 [Pa]")
-    bx.set_title("correction of working-resolution values", fontsize=9)
+    bx.set_title("correction of working-resolution P_max", fontsize=9)
     fig.tight_layout()
     save_figure(fig, path)
 
@@ -311,13 +332,22 @@ def run_convergence(case, slopes, spacings, thickness_spacings, out, obstacle_he
     run_campaign(runnable, out, workers, threads, progress=progress, report=report)
     points = collect_points(runnable, out, thickness_spacings)
     write_table(out / "convergence_points.csv", points)
-    fits, combined, correction = fit_points(points, working_spacing, exponent)
+    fits_by_quantity, combined, correction = {}, [], None
+    for quantity in QUANTITIES:
+        fits_q, combined_q, correction_q = fit_points(points, working_spacing, exponent,
+                                                      quantity=quantity)
+        fits_by_quantity[quantity] = fits_q
+        combined += combined_q
+        if quantity == "p_max":
+            correction = correction_q
+    fits = [f for fits_q in fits_by_quantity.values() for f in fits_q]
     fits_frame = write_table(out / "convergence_fits.csv", fits)
     write_table(out / "convergence_limits.csv", combined)
-    _plot(out / "convergence.png", points, fits, correction)
+    _plot(out / "convergence.png", points, fits_by_quantity, correction)
     lines = list(notes)
     for c in combined:
-        lines.append(f"{c['slope_deg']:g} deg: P_max extrapolated to zero spacing "
+        lines.append(f"{c['slope_deg']:g} deg: {QUANTITIES[c['quantity']]} extrapolated to "
+                     f"zero spacing "
                      f"{c['limit']:.4g} Pa +- {c['total_uncertainty']:.2g} Pa (root sum of "
                      f"squares of: spread across {c['thicknesses']} sensor thickness(es) "
                      f"{c['spread_std']:.2g} Pa, parameter stderr {c['parameter_stderr']:.2g} "
@@ -326,14 +356,15 @@ def run_convergence(case, slopes, spacings, thickness_spacings, out, obstacle_he
     for f in fits:
         if "limit" in f:
             lines.append(f"{f['slope_deg']:g} deg, L_c = {f['sensor_thickness_spacings']:g} "
-                         f"delta: P0 = {f['limit']:.4g} Pa, p = {f['exponent']:.3g}"
+                         f"delta, {QUANTITIES[f['quantity']]}: P0 = {f['limit']:.4g} Pa, "
+                         f"p = {f['exponent']:.3g}"
                          f"{' (fitted)' if f['exponent_fitted'] else ' (fixed)'}, linear "
-                         f"P0 = {f['linear_limit']:.4g} Pa, working P_max = "
+                         f"P0 = {f['linear_limit']:.4g} Pa, at the working spacing "
                          f"{f['p_max_working_pa']:.4g} Pa"
                          + (f"; {f['note']}" if f.get("note") else ""))
         else:
             lines.append(f"{f['slope_deg']:g} deg, L_c = {f['sensor_thickness_spacings']:g} "
-                         f"delta: no fit ({f.get('note')})")
+                         f"delta, {QUANTITIES[f['quantity']]}: no fit ({f.get('note')})")
     if correction:
         lines.append(f"correction ({correction['kind']}, {correction['n_points']} points): "
                      f"P0 = {correction['intercept']:.4g} Pa + {correction['slope']:.4g} x "
@@ -350,7 +381,7 @@ def run_convergence(case, slopes, spacings, thickness_spacings, out, obstacle_he
               "correction": correction, "findings": lines, "machine": facts,
               "threads_per_case": threads, "workers": workers}
     write_json(out / "convergence.json", strict_json(result))
-    write_section(out, "Convergence of P_max to zero spacing",
+    write_section(out, "Convergence of the wall pressure to zero spacing",
                   [machine_line(facts) + f"; {workers} Dask worker(s)", *lines,
                    __doc__.split("\n\n")[2].replace("\n", " ")],
                   [out / "convergence.png"],

@@ -107,12 +107,14 @@ def dambreak_variants(quick):
 
 
 def flume_variants(quick):
-    """Flume window (the shortened flume, wall 20 mm high at 0.45 m): spacing [m], and at
-    5 mm c, eta_max, time-step factor. Reference: the finest spacing with half the
-    default time-step factor. Default: 2.5 mm (the working resolution) at the derived
-    numerics."""
+    """Flume window (the shortened flume, wall 20 mm high at 0.45 m): spacing [m]; at 5 mm
+    c, eta_max, time-step factor; and at both spacings what the scene is modelled with:
+    the obstacle run restarted from the undisturbed run's state 0.2 m upstream (restart)
+    and the reservoir replaced by an inflow buffer at its measured discharge (inflow).
+    Reference: the finest spacing with half the default time-step factor. Default: 2.5 mm
+    (the working resolution) at the derived numerics, restarted (as the pair runs)."""
     out = [Variant("5 mm", {"spacing_m": 0.005}),
-           Variant("2.5 mm", {"spacing_m": 0.0025}, default=True)]
+           Variant("2.5 mm", {"spacing_m": 0.0025})]
     changes = (("c_multiple", (0.5, 2.0)), ("eta_multiple", (3.0,)),
                ("time_step_factor", (0.125, 0.5)))
     if quick:
@@ -120,6 +122,10 @@ def flume_variants(quick):
     for key, values in changes:
         for value in values:
             out.append(Variant(f"5 mm, {key} {value:g}", {"spacing_m": 0.005, key: value}))
+    for spacing, label in ((0.005, "5 mm"), (0.0025, "2.5 mm")):
+        out.append(Variant(f"{label}, restarted", {"spacing_m": spacing, "restart": True},
+                           default=spacing == 0.0025))
+        out.append(Variant(f"{label}, inflow buffer", {"spacing_m": spacing, "inflow": True}))
     out.append(Variant("2.5 mm, time_step_factor 0.125 (reference)",
                        {"spacing_m": 0.0025, "time_step_factor": 0.125}, reference=True))
     return out

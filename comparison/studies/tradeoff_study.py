@@ -2,8 +2,9 @@
 |u_plug / u_plug,analytic - 1|, Chen 1988), the Zhou et al. (1999) dam break (error: the
 filtered wall pressure's rms difference from the experiment over 2.5 <= t* <= 6, over
 rho g H) and a flume window (the shortened flume of the convergence study's --quick, a
-20 mm wall at 0.45 m, 0.45 s; error |P_max / P_max,ref - 1| of the global wall sensor
-against the strictest run). Variants: comparison.studies.tradeoff. Each run is a point
+20 mm wall at 0.45 m, 0.45 s; error |P_max / P_max,ref - 1| of the global wall sensor's
+pressure filtered over 20 ms, against the strictest run, with the 5 ms P_max and the
+P_plateau errors beside it). Variants: comparison.studies.tradeoff. Each run is a point
 (runs/<scene>/<label>/point.json, reused by a rerun); wall time is the run's own (the
 model build and the analysis excluded), measured on this machine and printed, never
 asserted.
@@ -78,20 +79,64 @@ def flume_case(changes):
     return _numerics(campaign.cases[0].case, changes)
 
 
-def flume_run(changes, folder, threads):
+def _obstacle_run_values(folder):
+    """Measured values of a flume window's obstacle run folder: P_max filtered over 5 ms
+    and over 20 ms, P_plateau (global sensor), particles, steps, its wall time and c."""
     import json
 
-    from comparison.pair import run_pair
-    from comparison.solvers import make_solver
+    import pandas as pd
 
+    from cases.flume_sensors import wall_sensor_name
+    from comparison.measure import REGIME_WINDOW_S, lowpass, pressure_signals
+
+    run = json.loads((Path(folder) / "run.json").read_text())
+    spacing = run["particle_spacing_m"]
+    frame = pd.read_csv(Path(folder) / "sensors" / (
+        wall_sensor_name("global", run["sensor_thicknesses_m"][0], spacing) + ".csv"))
+    t, p = frame["time_s"].to_numpy(), frame["pressure_pa"].to_numpy()
+    signals, _ = pressure_signals(t, p)
+    return {"p_max_global_pa": signals["p_max_pa"],
+            "p_max_20ms_global_pa": float(lowpass(t, p, REGIME_WINDOW_S).max()),
+            "p_plateau_pa": signals["p_plateau_pa"],
+            "particles": run["fluid_particles_final"], "steps": run["steps"],
+            "wall_time_s_run": run["wall_time_s"], "sound_speed_m_s": run["sound_speed_m_s"]}
+
+
+def flume_run(changes, folder, threads):
+    """One flume-window point: the obstacle run (wall FLUME_OBSTACLE_HEIGHT_M) from t = 0,
+    or with changes["restart"] from the undisturbed run's state 0.2 m upstream of the wall,
+    or with changes["inflow"] fed by an inflow buffer at the discharge h u that the
+    reservoir's undisturbed run measured at the wall position (that run is made in
+    folder/reservoir_undisturbed). The point's wall time is the obstacle run's (the
+    undisturbed run is part of any pair, restarted or not)."""
+    from comparison.measure import undisturbed_flow
+    from comparison.pair import RESTART_UPSTREAM_M
+    from sph.flume_run import run_flume
+
+    folder = Path(folder)
     case = flume_case(changes)
-    summary = run_pair(case, folder, make_solver(case, threads=threads, progress=False),
-                       obstacle_height=FLUME_OBSTACLE_HEIGHT_M)
-    run = json.loads((Path(folder) / "obstacle" / "run.json").read_text())
-    return {"p_max_global_pa": summary["p_max_pa"]["global"],
-            "p_plateau_pa": summary.get("p_plateau_pa"), "particles": summary.get("particles"),
-            "steps": run["steps"], "wall_time_s_run": run["wall_time_s"],
-            "sound_speed_m_s": run["sound_speed_m_s"]}
+    options = {}
+    if changes.get("restart") or changes.get("inflow"):
+        free = case.with_scene(obstacle_height=None)
+        undisturbed = folder / "reservoir_undisturbed"
+        records = run_flume(free, undisturbed, progress=False, threads=threads,
+                            save_state_at_front_m=case.scene.obstacle_position -
+                            RESTART_UPSTREAM_M)
+        if changes.get("restart"):
+            options["start_from"] = records.saved_state
+        else:
+            flow = undisturbed_flow(undisturbed, free)
+            discharge = flow["flow_thickness_m"] * flow["depth_averaged_velocity_m_s"]
+            if not (math.isfinite(discharge) and discharge > 0):
+                raise RuntimeError(f"{undisturbed}: no discharge measured at the wall position")
+            case = case.with_scene(reservoir_mode="inflow", inflow_discharge=float(discharge))
+    obstacle = folder / "obstacle"
+    run_flume(case.with_scene(obstacle_height=FLUME_OBSTACLE_HEIGHT_M), obstacle,
+              progress=False, threads=threads, **options)
+    values = _obstacle_run_values(obstacle)
+    if changes.get("inflow"):
+        values["inflow_discharge_m2_s"] = case.scene.inflow_discharge
+    return values
 
 
 SCENES = {"film": (film_variants, film_run), "dambreak": (dambreak_variants, dambreak_run),
@@ -116,7 +161,9 @@ def run_scene(out, scene, quick, threads, report=print):
                  "error": record.get("error", math.nan),
                  "failure": (record.get("failure") or {}).get("cause"),
                  **{k: record.get(k) for k in ("particles", "steps", "p_max_global_pa",
-                                               "p_rms_error_pa", "u_plug_rel_error")
+                                               "p_max_20ms_global_pa", "p_plateau_pa",
+                                               "p_rms_error_pa", "u_plug_rel_error",
+                                               "inflow_discharge_m2_s")
                     if k in record}}
         if point["status"] != "ok":
             point["wall_time_s"], point["error"] = math.nan, math.nan
@@ -127,10 +174,17 @@ def run_scene(out, scene, quick, threads, report=print):
                + (f" ({point['failure']})" if point["failure"] else ""))
         points.append(point)
     if scene == "flume":
+        # charted: the 20 ms-filtered P_max (the flow's time scale; the 5 ms one keeps the
+        # acoustic ringing of the impact, which moves with c); the 5 ms and plateau errors
+        # are columns beside it
         reference = next((p for p in points if p["reference"] and p["status"] == "ok"), None)
         for p in points:
-            p["error"] = (abs(p["p_max_global_pa"] / reference["p_max_global_pa"] - 1.0)
-                          if reference and p["status"] == "ok" else math.nan)
+            ok = reference is not None and p["status"] == "ok"
+            for key, name in (("p_max_20ms_global_pa", "error"),
+                              ("p_max_global_pa", "error_p_max_5ms"),
+                              ("p_plateau_pa", "error_p_plateau")):
+                p[name] = (abs(p[key] / reference[key] - 1.0)
+                           if ok and p.get(key) is not None and reference.get(key) else math.nan)
     front = pareto_front([p["wall_time_s"] for p in points], [p["error"] for p in points])
     for p, on in zip(points, front):
         p["on_front"] = bool(on)
@@ -139,7 +193,7 @@ def run_scene(out, scene, quick, threads, report=print):
 
 ERROR_LABELS = {"film": "|u_plug error| [-] (against Chen 1988)",
                 "dambreak": "rms wall-pressure error / (rho g H) [-] (against Zhou 1999)",
-                "flume": "|P_max / P_max,ref - 1| [-] (against the strictest run)"}
+                "flume": "|P_max,20ms / P_max,20ms,ref - 1| [-] (against the strictest run)"}
 
 
 def _plot(path, by_scene):

@@ -300,6 +300,15 @@ def analyse(case, t, columns):
     return out, t_star, filtered
 
 
+def _filter_text(case):
+    from sph import defaults
+
+    h = case.sph.smoothing_ratio * case.sph.particle_spacing
+    choice = defaults.density_filter_interval(case, h, defaults.sound_speed(case).value)
+    return (f"{case.sph.density_filter} every {choice.value:.4g} s ({choice.reason})"
+            if choice.value > 0 else f"{case.sph.density_filter}: {choice.reason}")
+
+
 def run_dambreak(case, out_dir, allow_coarse=False, progress=True, snapshots=True,
                  stop_at_penetration=True, study_sound_speeds=()):
     """Run the dam break, compare with Zhou et al. (1999), write the results folder.
@@ -348,7 +357,7 @@ def run_dambreak(case, out_dir, allow_coarse=False, progress=True, snapshots=Tru
         "sound_speed_m_s": model.prm.c, "sound_speed_reason": model.report.sound_speed.reason,
         "artificial_viscosity": case.sph.artificial_viscosity,
         "density_diffusion": case.sph.density_diffusion,
-        "density_filter": f"{case.sph.density_filter} every {case.sph.density_filter_period} steps",
+        "density_filter": _filter_text(case),
         "particle_shifting": case.sph.particle_shifting,
         "particle_shifting_coefficient": case.sph.particle_shifting_coefficient,
         "raw_clock_offset_s": RAW_CLOCK_OFFSET_S,

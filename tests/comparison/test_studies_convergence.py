@@ -112,6 +112,13 @@ def test_campaign_measures_every_sensor_thickness(tmp_path):
     by_k = dict(zip(points["sensor_thickness_spacings"], points["p_max_global_pa"]))
     assert by_k[4] == pytest.approx(summary["p_max_pa"]["global"], rel=1e-12)
     assert by_k[6] > 0 and by_k[6] != by_k[4]
+    four = points[points["sensor_thickness_spacings"] == 4].iloc[0]
+    assert four["p_plateau_global_pa"] == pytest.approx(summary["p_plateau_pa"], rel=1e-12)
+    # the 20 ms average is a mean of 5 ms averages: its maximum is not above theirs, and
+    # not below the regime filter's peak (the same filter within 0.1 s of impact)
+    assert four["p_max_20ms_global_pa"] <= four["p_max_global_pa"] * (1 + 1e-12)
+    assert four["p_max_20ms_global_pa"] >= summary["p_peak_regime_filter_pa"] * (1 - 1e-12)
+    assert {f["quantity"] for f in result["fits"]} == {"p_max", "p_max_20ms", "p_plateau"}
     assert all("two distinct spacings" in f["note"] for f in result["fits"])
     assert (tmp_path / "section.html").exists() and (tmp_path / "convergence.png").exists()
     # resumable: a second call runs nothing and gives the same points
