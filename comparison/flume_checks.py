@@ -13,11 +13,15 @@ figures and writing them to OUT/<check>.json:
       inflow-buffer pair at the reservoir's measured discharge: front velocity, h,
       P_max, P_peak, P_plateau, and the wall time of each run.
   python -m comparison.flume_checks settings [--spacing M] [--slope DEG] [--out DIR]
+                                             [--sound-speeds C,C,...]
       from one state of the obstacle run shortly before impact (front 0.03 m upstream),
       0.3 s at our numerics (c and eta_max derived) and at the study's (c = 150 m/s,
-      eta_max = 1000 Pa s), plus each of the two changes alone, and ours perturbed at
-      round-off (c x (1 + 1e-9)) for the scatter of one realization: the filtered global
-      pressure's max and rms relative difference, P_peak, plateau, wall times.
+      eta_max = 1000 Pa s), plus each of the two changes alone, ours at each further
+      c, and ours perturbed at round-off (c x (1 + 1e-9)) for the scatter of one
+      realization: the filtered global pressure's max and rms relative difference,
+      P_peak, plateau, wall times; and the issue's accuracy check against the study's
+      run: the 20 ms-filtered global pressure's peak (within 0.1 s of impact) and mean
+      over the window, each within SETTINGS_TOLERANCE (5 %).
 
 Relative differences of filtered pressures (stated once): over the common time range
 after impact, max |p_a - p_b| / P_peak(a) and rms(p_a - p_b) / rms(p_a). The
@@ -52,6 +56,7 @@ SETTINGS_LEAD_M = 0.03
 RESTART_REALIZATIONS = 3
 SETTINGS_WINDOW_S = 0.3
 STUDY_SOUND_SPEED_M_S = 150.0
+SETTINGS_TOLERANCE = 0.05
 STUDY_VISCOSITY_MAX_PA_S = 1000.0
 
 
@@ -210,7 +215,31 @@ def check_inflow(spacing, slope_deg, out, threads=1, end_time=2.0):
     return result
 
 
-def check_settings(spacing, slope_deg, out, threads=1, end_time=2.0):
+def filtered_agreement(folder, reference_folder, window_s=None):
+    """The accuracy check of a run against a reference run from the same state: with both
+    global pressures filtered over window_s (comparison.measure.REGIME_WINDOW_S, 20 ms:
+    the flow's time scale, the acoustic ringing of a weakly compressible impact
+    removed), the relative difference of the peak within PEAK_WINDOW_S of the
+    reference's impact, of the mean from impact to the common end, and the rms
+    difference over that mean; passes when the peak and the mean are within
+    SETTINGS_TOLERANCE."""
+    from .measure import REGIME_WINDOW_S, lowpass
+
+    window_s = window_s or REGIME_WINDOW_S
+    tr, pr, _, sr = global_record(reference_folder)
+    t, p, _, _ = global_record(folder)
+    fr, f = lowpass(tr, pr, window_s), lowpass(t, p, window_s)
+    keep = (tr >= sr["impact_time_s"]) & (tr <= min(tr[-1], t[-1]))
+    g = np.interp(tr[keep], t, f)
+    near = tr[keep] <= sr["impact_time_s"] + PEAK_WINDOW_S
+    peak = float(g[near].max() / fr[keep][near].max() - 1.0)
+    mean = float(g.mean() / fr[keep].mean() - 1.0)
+    return {"filter_window_s": window_s, "peak_relative": peak, "mean_relative": mean,
+            "rms_over_mean": float(np.sqrt(np.mean((g - fr[keep]) ** 2)) / fr[keep].mean()),
+            "passes": bool(abs(peak) <= SETTINGS_TOLERANCE and abs(mean) <= SETTINGS_TOLERANCE)}
+
+
+def check_settings(spacing, slope_deg, out, threads=1, end_time=2.0, sound_speeds=(60.0, 90.0)):
     from sph.flume_run import STATE_AT_FRONT, run_flume
 
     case = base_case(spacing, slope_deg, end_time)
@@ -233,7 +262,8 @@ def check_settings(spacing, slope_deg, out, threads=1, end_time=2.0):
                 "study": {"sound_speed": STUDY_SOUND_SPEED_M_S,
                           "viscosity_max": STUDY_VISCOSITY_MAX_PA_S},
                 "study_c_only": {"sound_speed": STUDY_SOUND_SPEED_M_S},
-                "study_eta_max_only": {"viscosity_max": STUDY_VISCOSITY_MAX_PA_S}}
+                "study_eta_max_only": {"viscosity_max": STUDY_VISCOSITY_MAX_PA_S},
+                **{f"c_{c:g}": {"sound_speed": float(c)} for c in sound_speeds}}
     rows = {}
     for name, numerics in variants.items():
         folder = out / f"settings_{name}"
@@ -254,6 +284,12 @@ def check_settings(spacing, slope_deg, out, threads=1, end_time=2.0):
             d[key + "_relative"] = rows[name][key] / rows["ours"][key] - 1.0
         d["wall_time_ratio"] = rows[name]["wall_time_s"] / rows["ours"]["wall_time_s"]
         result["against_ours"][name] = d
+    result["accuracy_check"] = {
+        name: {**filtered_agreement(out / f"settings_{name}", out / "settings_study"),
+               "wall_time_ratio_to_ours": rows[name]["wall_time_s"] / rows["ours"]["wall_time_s"],
+               "sound_speed_m_s": rows[name]["sound_speed_m_s"],
+               "viscosity_max_pa_s": rows[name]["viscosity_max_pa_s"]}
+        for name in variants if name != "study"}
     atomic_write_json(out / "settings.json", result)
     return result
 
@@ -270,14 +306,18 @@ def main(argv=None):
     parser.add_argument("--slope", type=float, default=12.0, help="slope [deg]")
     parser.add_argument("--out", help="results folder (default results/flume_checks_<mm>mm)")
     parser.add_argument("--threads", type=int, default=1, help="numba threads")
+    parser.add_argument("--sound-speeds", default="60,90",
+                        help="settings: further speeds of sound [m/s] run at our eta_max")
     parser.add_argument("--end-time", type=float, default=2.0,
                         help="end time (cap) of each run [s]; runs stop earlier by the "
                         "plateau rules")
     args = parser.parse_args(argv)
     out = Path(args.out or f"results/flume_checks_{args.spacing * 1e3:g}mm")
     out.mkdir(parents=True, exist_ok=True)
+    extra = ({"sound_speeds": [float(c) for c in args.sound_speeds.split(",") if c.strip()]}
+             if args.check == "settings" else {})
     result = CHECKS[args.check](args.spacing, args.slope, out, threads=args.threads,
-                                end_time=args.end_time)
+                                end_time=args.end_time, **extra)
     print(json.dumps(result, indent=1, default=float))
     return 0
 

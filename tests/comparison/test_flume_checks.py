@@ -1,0 +1,46 @@
+"""The settings accuracy check (comparison.flume_checks.filtered_agreement) on synthetic
+wall-pressure records with known differences."""
+import json
+
+import numpy as np
+import pytest
+
+from comparison.flume_checks import SETTINGS_TOLERANCE, filtered_agreement
+
+pytestmark = pytest.mark.unit
+
+SPACING = 0.005
+
+
+def _record(folder, scale, ringing_pa=0.0, ring_hz=400.0):
+    """A run folder whose global sensor reads an impact (rise at 0.01 s to a 2 kPa
+    spike decaying onto a 500 Pa plateau) times scale, plus acoustic ringing."""
+    t = np.arange(0.0, 0.3, 1e-3)
+    after = np.clip(t - 0.01, 0.0, None)
+    p = np.where(t >= 0.01, 500.0 + 1500.0 * np.exp(-after / 0.02), 0.0) * scale
+    p += np.where(t >= 0.01, ringing_pa * np.sin(2 * np.pi * ring_hz * t), 0.0)
+    (folder / "sensors").mkdir(parents=True)
+    (folder / "run.json").write_text(json.dumps({"sensor_thicknesses_m": [4 * SPACING],
+                                                 "particle_spacing_m": SPACING}))
+    lines = ["time_s,pressure_pa"] + [f"{a:.17g},{b:.17g}" for a, b in zip(t, p)]
+    (folder / "sensors" / "wall_global_lc4.csv").write_text("\n".join(lines) + "\n")
+    return folder
+
+
+def test_a_uniform_difference_is_measured_and_judged(tmp_path):
+    reference = _record(tmp_path / "ref", 1.0)
+    close = filtered_agreement(_record(tmp_path / "close", 1.03), reference)
+    assert close["peak_relative"] == pytest.approx(0.03, abs=1e-9)
+    assert close["mean_relative"] == pytest.approx(0.03, abs=1e-9)
+    assert close["passes"]
+    far = filtered_agreement(_record(tmp_path / "far", 1.0 + 2 * SETTINGS_TOLERANCE), reference)
+    assert far["mean_relative"] == pytest.approx(2 * SETTINGS_TOLERANCE, abs=1e-9)
+    assert not far["passes"]
+
+
+def test_acoustic_ringing_is_filtered_out(tmp_path):
+    # 400 Hz ringing of 800 Pa: 8 periods in the 20 ms window average out
+    reference = _record(tmp_path / "ref", 1.0)
+    ringing = filtered_agreement(_record(tmp_path / "ring", 1.0, ringing_pa=800.0), reference)
+    assert abs(ringing["mean_relative"]) < 0.01 and abs(ringing["peak_relative"]) < 0.02
+    assert ringing["passes"]
