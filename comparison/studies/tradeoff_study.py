@@ -2,9 +2,9 @@
 |u_plug / u_plug,analytic - 1|, Chen 1988), the Zhou et al. (1999) dam break (error: the
 filtered wall pressure's rms difference from the experiment over 2.5 <= t* <= 6, over
 rho g H) and a flume window (the shortened flume of the convergence study's --quick, a
-20 mm wall at 0.45 m, 0.45 s; error |P_max / P_max,ref - 1| of the global wall sensor's
-pressure filtered over 20 ms, against the strictest run, with the 5 ms P_max and the
-P_plateau errors beside it). Variants: comparison.studies.tradeoff. Each run is a point
+20 mm wall at 0.45 m, 0.45 s; error: the largest of the relative errors of the global
+wall sensor's P_max filtered over 5 ms, over 20 ms, and of its P_plateau, against the
+strictest run). Variants: comparison.studies.tradeoff. Each run is a point
 (runs/<scene>/<label>/point.json, reused by a rerun); wall time is the run's own (the
 model build and the analysis excluded), measured on this machine and printed, never
 asserted.
@@ -174,17 +174,19 @@ def run_scene(out, scene, quick, threads, report=print):
                + (f" ({point['failure']})" if point["failure"] else ""))
         points.append(point)
     if scene == "flume":
-        # charted: the 20 ms-filtered P_max (the flow's time scale; the 5 ms one keeps the
-        # acoustic ringing of the impact, which moves with c); the 5 ms and plateau errors
-        # are columns beside it
+        # charted: the largest of the relative errors of P_max filtered over 5 ms (the
+        # impact spike), over 20 ms (the flow's time scale) and of P_plateau: a setting is
+        # as accurate as the worst of the quantities a wall is designed with
         reference = next((p for p in points if p["reference"] and p["status"] == "ok"), None)
         for p in points:
             ok = reference is not None and p["status"] == "ok"
-            for key, name in (("p_max_20ms_global_pa", "error"),
-                              ("p_max_global_pa", "error_p_max_5ms"),
+            for key, name in (("p_max_global_pa", "error_p_max_5ms"),
+                              ("p_max_20ms_global_pa", "error_p_max_20ms"),
                               ("p_plateau_pa", "error_p_plateau")):
                 p[name] = (abs(p[key] / reference[key] - 1.0)
                            if ok and p.get(key) is not None and reference.get(key) else math.nan)
+            errors = [p["error_p_max_5ms"], p["error_p_max_20ms"], p["error_p_plateau"]]
+            p["error"] = max(errors) if all(math.isfinite(e) for e in errors) else math.nan
     front = pareto_front([p["wall_time_s"] for p in points], [p["error"] for p in points])
     for p, on in zip(points, front):
         p["on_front"] = bool(on)
@@ -193,7 +195,8 @@ def run_scene(out, scene, quick, threads, report=print):
 
 ERROR_LABELS = {"film": "|u_plug error| [-] (against Chen 1988)",
                 "dambreak": "rms wall-pressure error / (rho g H) [-] (against Zhou 1999)",
-                "flume": "|P_max,20ms / P_max,20ms,ref - 1| [-] (against the strictest run)"}
+                "flume": "largest relative error of P_max (5 ms, 20 ms), P_plateau [-]\n"
+                          "(against the strictest run)"}
 
 
 def _plot(path, by_scene):
