@@ -51,6 +51,8 @@ SUMMARY_KEYS = ["status", "particle_spacing_m", "particles_across", "sound_speed
                 "front_rel_rms_error_martin_moyce", "front_rel_rms_error_koshizuka_oka",
                 "front_rel_max_error_martin_moyce", "front_rel_max_error_koshizuka_oka",
                 "front_rel_rms_error_koshizuka_oka_mps", "front_rel_rms_error_hirt_nichols_vof",
+                "front_rel_rms_error_koshizuka_oka_mps_vs_martin_moyce",
+                "front_rel_rms_error_koshizuka_oka_mps_vs_koshizuka_oka",
                 "particles", "steps", "wall_time_s", "particle_steps_per_s"]
 
 
@@ -120,6 +122,20 @@ def front_errors(t_star, z_star, ref_t, ref_z):
     return float(np.sqrt(np.mean(rel**2))), float(np.max(np.abs(rel))), int(rel.size)
 
 
+def reference_method_errors():
+    """The front errors of the numerical references (Koshizuka & Oka's MPS, Hirt &
+    Nichols's VOF, up to DATA_END_STAR) against each experiment, by front_errors: what
+    published solutions of the idealised release (no gate) reach on these data. Keys
+    front_rel_rms_error_<numerical>_vs_<experiment>."""
+    out = {}
+    for nname, (nt, nz) in reference_data(numerical=True).items():
+        keep = nt <= DATA_END_STAR
+        for ename, (et, ez) in reference_data().items():
+            out[f"front_rel_rms_error_{nname}_vs_{ename}"] = front_errors(
+                nt[keep], nz[keep], et, ez)[0]
+    return out
+
+
 def run_collapse(case, out_dir, allow_coarse=False, progress=True, stop_at_penetration=True):
     """Run the collapse, compare its front with the data, write the results folder.
 
@@ -172,6 +188,7 @@ def run_collapse(case, out_dir, allow_coarse=False, progress=True, stop_at_penet
         "front_rel_rms_error": {"martin_moyce": figures["front_rel_rms_error_martin_moyce"],
                                 "koshizuka_oka": figures["front_rel_rms_error_koshizuka_oka"]},
         **figures,
+        **reference_method_errors(),
         "stop_at_penetration": stop_at_penetration,
         "wall_penetrations_max": int(pen[:, 1].max()) if pen.size else 0,
         "wall_penetration_depth_max_m": float(pen[:, 2].max()) if pen.size else 0.0,

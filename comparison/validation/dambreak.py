@@ -86,6 +86,7 @@ SUMMARY_KEYS = ["status", "particle_spacing_m", "sound_speed_m_s", "covered_time
                 "p_rms_error_pa", "p_wall_rms_error_pa", "first_impact_time_star_sim",
                 "first_impact_time_star_exp", "p_first_peak_pa", "p_first_peak_exp_pa",
                 "p_noise_peak_to_peak_pa", "p_noise_peak_to_peak_filtered_pa", "particle_shifting",
+                "vof_h1_rms_error_m", "vof_h2_rms_error_m", "vof_p_rms_error_pa",
                 "particles", "steps", "wall_time_s", "particle_steps_per_s"]
 # what the sound-speed study keeps of each run
 STUDY_KEYS = ("status", "sound_speed_m_s", "first_impact_time_star_sim", "p_first_peak_pa",
@@ -143,6 +144,20 @@ def vof_reference(height=0.6, density=1000.0):
         table = read_table(DATA_FOLDER, f"abdolmalekietal2004_{name}.csv")
         out[name] = (table[:, 0], table[:, 1] * scale)
     return out
+
+
+def reference_method_errors(height=0.6, density=1000.0):
+    """The same errors for Abdolmaleki et al.'s (2004) VOF solution against the experiment
+    (rms_error over the same windows, no filter: the VOF series is smooth): what a
+    published Navier-Stokes solution of this idealised release reaches on these data,
+    the scale the SPH errors and the targets are read against. Keys vof_h1_rms_error_m,
+    vof_h2_rms_error_m [m], vof_p_rms_error_pa [Pa]."""
+    exp, vof = experiment(height), vof_reference(height, density)
+    windows = {"h1": (0.0, DEPTH_END_STAR), "h2": (0.0, DEPTH_END_STAR),
+               "p2": PRESSURE_WINDOW_STAR}
+    keys = {"h1": "vof_h1_rms_error_m", "h2": "vof_h2_rms_error_m", "p2": "vof_p_rms_error_pa"}
+    return {keys[name]: rms_error(vof[name][0], vof[name][1], exp[name][1], exp[name][2], *win)
+            for name, win in windows.items()}
 
 
 def sensors_for(case, model):
@@ -362,6 +377,7 @@ def run_dambreak(case, out_dir, allow_coarse=False, progress=True, snapshots=Tru
         "particle_shifting_coefficient": case.sph.particle_shifting_coefficient,
         "raw_clock_offset_s": RAW_CLOCK_OFFSET_S,
         **figures,
+        **reference_method_errors(scene.column_height, case.material.density),
         "stop_at_penetration": stop_at_penetration,
         "wall_penetrations_max": int(penetrations.max()) if penetrations.size else 0,
         "wall_penetration_samples": int(np.count_nonzero(penetrations)),

@@ -117,3 +117,29 @@ def test_collapse_results_folder(coarse_run):
         assert (out / name).is_file(), name
     header = (out / "front_series.csv").read_text().splitlines()[0]
     assert header == "time_s,time_star,front_m,front_star"
+
+
+@pytest.mark.unit
+def test_numerical_references_against_the_experiments():
+    # the published MPS and VOF fronts, read as simulations, against the experiments:
+    # the same front_errors; the MPS front runs ahead of the experiment after the first
+    # instants
+    import numpy as np
+
+    from comparison.validation.collapse import (DATA_END_STAR, front_errors,
+                                                reference_data, reference_method_errors)
+
+    errors = reference_method_errors()
+    assert set(errors) == {f"front_rel_rms_error_{n}_vs_{e}"
+                           for n in ("koshizuka_oka_mps", "hirt_nichols_vof")
+                           for e in ("martin_moyce", "koshizuka_oka")}
+    mps_t, mps_z = reference_data(numerical=True)["koshizuka_oka_mps"]
+    keep = mps_t <= DATA_END_STAR
+    ko_t, ko_z = reference_data()["koshizuka_oka"]
+    assert errors["front_rel_rms_error_koshizuka_oka_mps_vs_koshizuka_oka"] == pytest.approx(
+        front_errors(mps_t[keep], mps_z[keep], ko_t, ko_z)[0], rel=1e-12)
+    inside = (ko_t > 0) & (ko_t <= mps_t[keep][-1])
+    ahead = np.interp(ko_t[inside], mps_t[keep], mps_z[keep]) - ko_z[inside]
+    assert np.all(ahead[1:] > 0) and ahead.mean() > 0
+    # and by more than the 5 % target, as this solver does
+    assert min(errors.values()) > TARGET

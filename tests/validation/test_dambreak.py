@@ -142,3 +142,18 @@ def test_sound_speed_study_lists_each_run(tmp_path):
     assert study[0]["steps"] < study[1]["steps"]  # dt = 0.25 h / c
     assert all(math.isnan(row["first_impact_time_star_sim"]) for row in study)
     assert (tmp_path / "sound_speed_20" / "summary.json").is_file()
+
+
+@pytest.mark.unit
+def test_vof_reference_against_the_experiment():
+    # Abdolmaleki et al.'s VOF read as a simulation, by the same rms_error and windows
+    import numpy as np
+
+    errors = dambreak.reference_method_errors()
+    exp, vof = dambreak.experiment(), dambreak.vof_reference()
+    t, v = vof["h2"]
+    keep = (exp["h2"][1] >= 0.0) & (exp["h2"][1] <= dambreak.DEPTH_END_STAR)
+    direct = np.sqrt(np.mean((np.interp(exp["h2"][1][keep], t, v) - exp["h2"][2][keep]) ** 2))
+    assert errors["vof_h2_rms_error_m"] == pytest.approx(direct, rel=1e-12)
+    assert set(errors) == {"vof_h1_rms_error_m", "vof_h2_rms_error_m", "vof_p_rms_error_pa"}
+    assert all(np.isfinite(value) and value > 0 for value in errors.values())
