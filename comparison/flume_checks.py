@@ -17,7 +17,9 @@ figures and writing them to OUT/<check>.json:
       from one state of the obstacle run shortly before impact (front 0.03 m upstream),
       0.3 s at our numerics (c and eta_max derived) and at the study's (c = 150 m/s,
       eta_max = 1000 Pa s), plus each of the two changes alone, ours at each further
-      c, and ours perturbed at round-off (c x (1 + 1e-9)) for the scatter of one
+      c, ours with the study's density diffusion (delta c) and filter interval and the
+      study's c with ours (a run that blows up is listed under "failed"), and ours
+      perturbed at round-off (c x (1 + 1e-9)) for the scatter of one
       realization: the filtered global pressure's max and rms relative difference,
       P_peak, plateau, wall times; and the issue's accuracy check against the study's
       run: the 20 ms-filtered global pressure's peak (within 0.1 s of impact) and mean
@@ -240,7 +242,9 @@ def filtered_agreement(folder, reference_folder, window_s=None):
 
 
 def check_settings(spacing, slope_deg, out, threads=1, end_time=2.0, sound_speeds=(60.0, 90.0)):
+    from sph.defaults import NOMINAL_TIME_STEP_FACTOR
     from sph.flume_run import STATE_AT_FRONT, run_flume
+    from sph.model import BlowUp
 
     case = base_case(spacing, slope_deg, end_time)
     pair_dir = out / "reservoir_pair"
@@ -264,18 +268,37 @@ def check_settings(spacing, slope_deg, out, threads=1, end_time=2.0, sound_speed
                 "study_c_only": {"sound_speed": STUDY_SOUND_SPEED_M_S},
                 "study_eta_max_only": {"viscosity_max": STUDY_VISCOSITY_MAX_PA_S},
                 **{f"c_{c:g}": {"sound_speed": float(c)} for c in sound_speeds}}
-    rows = {}
+    # which of c's effects is the regularisation that scales with it: the density
+    # diffusion acts as delta c, the filter every 20 x 0.25 h / c
+    h = obstacle_case.sph.smoothing_ratio * spacing
+    diffusion, ratio = obstacle_case.sph.density_diffusion, STUDY_SOUND_SPEED_M_S / ours_c
+    study_filter = 20 * NOMINAL_TIME_STEP_FACTOR * h / STUDY_SOUND_SPEED_M_S
+    variants.update({
+        "ours_study_diffusion": {"density_diffusion": diffusion * ratio},
+        "ours_study_filter": {"density_filter_interval": study_filter},
+        "ours_study_regularisation": {"density_diffusion": diffusion * ratio,
+                                      "density_filter_interval": study_filter},
+        "study_c_our_regularisation": {
+            "sound_speed": STUDY_SOUND_SPEED_M_S, "density_diffusion": diffusion / ratio,
+            "density_filter_interval": 20 * NOMINAL_TIME_STEP_FACTOR * h / ours_c}})
+    rows, failed = {}, {}
     for name, numerics in variants.items():
         folder = out / f"settings_{name}"
         if not (folder / "run.json").exists():
             variant = obstacle_case.with_run(end_time=t0 + SETTINGS_WINDOW_S)
             if numerics:
                 variant = variant.with_sph(**numerics)
-            run_flume(variant, folder, progress=False, threads=threads, start_from=state,
-                      stop_on_plateau=False)
+            try:
+                run_flume(variant, folder, progress=False, threads=threads, start_from=state,
+                          stop_on_plateau=False)
+            except BlowUp as err:
+                failed[name] = str(err)
+                continue
         rows[name] = _signals_row(folder)
+    variants = {name: v for name, v in variants.items() if name in rows}
     result = {"spacing_m": spacing, "slope_deg": slope_deg, "state_time_s": t0,
-              "window_s": SETTINGS_WINDOW_S, "runs": rows, "against_ours": {}}
+              "window_s": SETTINGS_WINDOW_S, "runs": rows, "failed": failed,
+              "against_ours": {}}
     for name in variants:
         if name == "ours":
             continue
