@@ -241,7 +241,8 @@ def filtered_agreement(folder, reference_folder, window_s=None):
             "passes": bool(abs(peak) <= SETTINGS_TOLERANCE and abs(mean) <= SETTINGS_TOLERANCE)}
 
 
-def check_settings(spacing, slope_deg, out, threads=1, end_time=2.0, sound_speeds=(60.0, 90.0)):
+def check_settings(spacing, slope_deg, out, threads=1, end_time=2.0, sound_speeds=(60.0, 90.0),
+                   only=None):
     from sph.defaults import NOMINAL_TIME_STEP_FACTOR
     from sph.flume_run import STATE_AT_FRONT, run_flume
     from sph.model import BlowUp
@@ -281,6 +282,13 @@ def check_settings(spacing, slope_deg, out, threads=1, end_time=2.0, sound_speed
         "study_c_our_regularisation": {
             "sound_speed": STUDY_SOUND_SPEED_M_S, "density_diffusion": diffusion / ratio,
             "density_filter_interval": 20 * NOMINAL_TIME_STEP_FACTOR * h / ours_c}})
+    if only:
+        unknown = set(only) - set(variants)
+        if unknown:
+            raise ValueError(f"--variants {','.join(sorted(unknown))}: allowed: "
+                             f"{', '.join(variants)}")
+        # ours and the study's are what the others are compared with
+        variants = {n: v for n, v in variants.items() if n in set(only) | {"ours", "study"}}
     rows, failed = {}, {}
     for name, numerics in variants.items():
         folder = out / f"settings_{name}"
@@ -331,13 +339,17 @@ def main(argv=None):
     parser.add_argument("--threads", type=int, default=1, help="numba threads")
     parser.add_argument("--sound-speeds", default="60,90",
                         help="settings: further speeds of sound [m/s] run at our eta_max")
+    parser.add_argument("--variants", default="",
+                        help="settings: run only these variants (comma-separated; ours and "
+                        "study always), e.g. c_90,study_c_only")
     parser.add_argument("--end-time", type=float, default=2.0,
                         help="end time (cap) of each run [s]; runs stop earlier by the "
                         "plateau rules")
     args = parser.parse_args(argv)
     out = Path(args.out or f"results/flume_checks_{args.spacing * 1e3:g}mm")
     out.mkdir(parents=True, exist_ok=True)
-    extra = ({"sound_speeds": [float(c) for c in args.sound_speeds.split(",") if c.strip()]}
+    extra = ({"sound_speeds": [float(c) for c in args.sound_speeds.split(",") if c.strip()],
+              "only": [v.strip() for v in args.variants.split(",") if v.strip()] or None}
              if args.check == "settings" else {})
     result = CHECKS[args.check](args.spacing, args.slope, out, threads=args.threads,
                                 end_time=args.end_time, **extra)
