@@ -18,7 +18,7 @@ DEFAULTS_RULE = (
     "stated margin to where the method fails: speed of sound c = 10 x max(expected speed, "
     "sqrt(g h)) (Mach 0.1, density varies ~1 %; a larger c costs steps in proportion and "
     "buys no accuracy); time-step factor 0.25 (about 3 below the factor at which the "
-    "film blows up, 0.7-0.8 in flume study stability; a smaller factor costs steps and "
+    "film blows up, 0.725-1.04 in flume study stability; a smaller factor costs steps and "
     "buys no accuracy); "
     "eta_max = the apparent viscosity at 1 % of the mean shear rate u/h (the yield stress "
     "represented above it; a larger ceiling shortens the viscous time-step limit); "
