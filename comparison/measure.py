@@ -41,6 +41,9 @@ PEAK_WINDOW_S = 0.1
 REGIME_WINDOW_S = 0.02
 PLATEAU_FRACTION = 0.25
 STEADY_TOLERANCE = 0.05
+# the undisturbed run must record this long after the front's arrival for h to be the
+# body's, not the head's (an inflow run capped 0.05 s after arrival gave h = 10 mm for 20)
+MIN_STEADY_SPAN_S = 0.1
 GRAVITY = 9.81
 
 
@@ -170,18 +173,33 @@ def undisturbed_flow(folder, case):
     tp = probe["time_s"].to_numpy()
     thickness = probe["thickness_m"].to_numpy()
     window = quasi_steady_window(tp, thickness, arrival if math.isfinite(arrival) else tp[-1])
+    end = float(tp[-1]) if tp.size else float("nan")
     if not window.any():
         return {"flow_thickness_m": float("nan"), "depth_averaged_velocity_m_s": float("nan"),
                 "front_velocity_m_s": front_velocity, "arrival_time_s": arrival,
-                "steady_window_s": [float("nan"), float("nan")]}
+                "record_end_s": end, "steady_window_s": [float("nan"), float("nan")]}
     out = {"flow_thickness_m": float(thickness[window].mean()),
            "depth_averaged_velocity_m_s": float(probe["u_m_s"].to_numpy()[window].mean()),
            "front_velocity_m_s": front_velocity, "arrival_time_s": arrival,
+           "record_end_s": end,
            "steady_window_s": [float(tp[window][0]), float(tp[window][-1])],
            "steady_tolerance": STEADY_TOLERANCE}
     if "volume_fraction" in probe:  # grains: depth-averaged volume fraction at the probe
         out["volume_fraction"] = float(probe["volume_fraction"].to_numpy()[window].mean())
     return out
+
+
+def steady_span_problem(flow, minimum_s=MIN_STEADY_SPAN_S):
+    """Why an undisturbed flow (undisturbed_flow's dict) that reached the obstacle
+    position cannot give the obstacle height, or None: its record ends less than
+    minimum_s [s] after the arrival (the probe then averages the surge head, not the
+    body behind it). A flow that never arrived is left to the thickness check."""
+    arrival, end = flow.get("arrival_time_s", math.nan), flow.get("record_end_s", math.nan)
+    if math.isfinite(arrival) and math.isfinite(end) and end - arrival < minimum_s:
+        return (f"the front arrived at {arrival:.4g} s and the record ends at {end:.4g} s: "
+                f"less than {minimum_s:g} s of flow behind the front; allowed: at least "
+                f"{minimum_s:g} s: run longer (raise the end time)")
+    return None
 
 
 def inflow_discharge(folder, density, window_s=None):

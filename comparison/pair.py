@@ -21,7 +21,7 @@ from pathlib import Path
 from cases import CaseError, load_case
 from cases.results import atomic_write_json
 
-from .measure import summarize_flume, undisturbed_flow
+from .measure import steady_span_problem, summarize_flume, undisturbed_flow
 
 OBSTACLE_TO_FLOW_RATIO = 1.0 / 0.86  # H / h of the study's mud campaign
 RESTART_UPSTREAM_M = 0.2
@@ -60,6 +60,10 @@ def run_pair(case, out_dir, run_solver, obstacle_height=None,
         summary0 = summarize_flume(undisturbed_dir)
         atomic_write_json(undisturbed_dir / "summary.json", {"schema_version": 1, **summary0})
         flow = undisturbed_flow(undisturbed_dir, free)
+        problem = steady_span_problem(flow)
+        if problem:
+            raise RuntimeError(f"undisturbed run in {undisturbed_dir}: no obstacle height "
+                               f"from it: {problem}")
         h = flow["flow_thickness_m"]
         if not (math.isfinite(h) and h > 0):
             raise RuntimeError(f"undisturbed run in {undisturbed_dir}: no quasi-steady flow "

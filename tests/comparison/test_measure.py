@@ -76,3 +76,14 @@ def test_acoustic_ringing_at_impact_is_not_a_jet_but_a_broad_peak_is():
     t, p = _impact_series(2 * plateau, 0.03)
     assert regime_of(t, p, 0.1, plateau)[0] == "jet"
     assert regime_of(t, p, float("nan"), plateau)[0] == "dead-zone"
+
+
+def test_an_undisturbed_record_ending_at_the_arrival_gives_no_obstacle_height():
+    from comparison.measure import MIN_STEADY_SPAN_S, steady_span_problem
+
+    assert steady_span_problem({"arrival_time_s": 1.0, "record_end_s": 1.0 + 2 * MIN_STEADY_SPAN_S}) \
+        is None
+    late = steady_span_problem({"arrival_time_s": 1.951, "record_end_s": 2.0})
+    assert "1.951 s" in late and "2 s" in late and "run longer" in late
+    # a front that never arrived is the thickness check's to report
+    assert steady_span_problem({"arrival_time_s": float("nan"), "record_end_s": 2.0}) is None
