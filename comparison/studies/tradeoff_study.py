@@ -84,17 +84,11 @@ def _obstacle_run_values(folder):
     and over 20 ms, P_plateau (global sensor), particles, steps, its wall time and c."""
     import json
 
-    import pandas as pd
-
-    from cases.flume_sensors import wall_sensor_name
-    from comparison.measure import REGIME_WINDOW_S, lowpass, pressure_signals
+    from comparison.flume_checks import global_record
+    from comparison.measure import REGIME_WINDOW_S, lowpass
 
     run = json.loads((Path(folder) / "run.json").read_text())
-    spacing = run["particle_spacing_m"]
-    frame = pd.read_csv(Path(folder) / "sensors" / (
-        wall_sensor_name("global", run["sensor_thicknesses_m"][0], spacing) + ".csv"))
-    t, p = frame["time_s"].to_numpy(), frame["pressure_pa"].to_numpy()
-    signals, _ = pressure_signals(t, p)
+    t, p, _, signals = global_record(folder)
     return {"p_max_global_pa": signals["p_max_pa"],
             "p_max_20ms_global_pa": float(lowpass(t, p, REGIME_WINDOW_S).max()),
             "p_plateau_pa": signals["p_plateau_pa"],
