@@ -243,7 +243,7 @@ def filtered_agreement(folder, reference_folder, window_s=None):
 
 def check_settings(spacing, slope_deg, out, threads=1, end_time=2.0, sound_speeds=(60.0, 90.0),
                    only=None):
-    from sph.defaults import NOMINAL_TIME_STEP_FACTOR
+    from sph.defaults import density_filter_interval
     from sph.flume_run import STATE_AT_FRONT, run_flume
     from sph.model import BlowUp
 
@@ -273,7 +273,7 @@ def check_settings(spacing, slope_deg, out, threads=1, end_time=2.0, sound_speed
     # diffusion acts as delta c, the filter every 20 x 0.25 h / c
     h = obstacle_case.sph.smoothing_ratio * spacing
     diffusion, ratio = obstacle_case.sph.density_diffusion, STUDY_SOUND_SPEED_M_S / ours_c
-    study_filter = 20 * NOMINAL_TIME_STEP_FACTOR * h / STUDY_SOUND_SPEED_M_S
+    study_filter = density_filter_interval(obstacle_case, h, STUDY_SOUND_SPEED_M_S).value
     variants.update({
         "ours_study_diffusion": {"density_diffusion": diffusion * ratio},
         "ours_study_filter": {"density_filter_interval": study_filter},
@@ -281,7 +281,7 @@ def check_settings(spacing, slope_deg, out, threads=1, end_time=2.0, sound_speed
                                       "density_filter_interval": study_filter},
         "study_c_our_regularisation": {
             "sound_speed": STUDY_SOUND_SPEED_M_S, "density_diffusion": diffusion / ratio,
-            "density_filter_interval": 20 * NOMINAL_TIME_STEP_FACTOR * h / ours_c}})
+            "density_filter_interval": density_filter_interval(obstacle_case, h, ours_c).value}})
     if only:
         unknown = set(only) - set(variants)
         if unknown:
