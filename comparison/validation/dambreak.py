@@ -315,11 +315,8 @@ def analyse(case, t, columns):
     return out, t_star, filtered
 
 
-def _filter_text(case):
-    from sph import defaults
-
-    h = case.sph.smoothing_ratio * case.sph.particle_spacing
-    choice = defaults.density_filter_interval(case, h, defaults.sound_speed(case).value)
+def _filter_text(case, choice):
+    """The density filter as run: its kind and the model's schedule (sph.defaults.Choice)."""
     return (f"{case.sph.density_filter} every {choice.value:.4g} s ({choice.reason})"
             if choice.value > 0 else f"{case.sph.density_filter}: {choice.reason}")
 
@@ -372,7 +369,7 @@ def run_dambreak(case, out_dir, allow_coarse=False, progress=True, snapshots=Tru
         "sound_speed_m_s": model.prm.c, "sound_speed_reason": model.report.sound_speed.reason,
         "artificial_viscosity": case.sph.artificial_viscosity,
         "density_diffusion": case.sph.density_diffusion,
-        "density_filter": _filter_text(case),
+        "density_filter": _filter_text(case, model.report.density_filter_interval),
         "particle_shifting": case.sph.particle_shifting,
         "particle_shifting_coefficient": case.sph.particle_shifting_coefficient,
         "raw_clock_offset_s": RAW_CLOCK_OFFSET_S,
