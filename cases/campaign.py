@@ -31,7 +31,7 @@ from pathlib import Path
 
 from .case import case_from_dict, shipped_case_path
 from .fields import CaseError
-from .seeds import SMALLEST_SEED, ensemble_seeds
+from .seeds import base_seed, ensemble_seeds
 
 GROUP_KEYS = {"name", "case", "slopes_deg", "seeds", "obstacle_height_m", "overrides",
               "material_factors", "material_factor_slopes_deg"}
@@ -154,10 +154,8 @@ def _group_cases(group, folder, index):
     factor_slopes = _numbers(group.get("material_factor_slopes_deg", slopes),
                              f"{context}.material_factor_slopes_deg", *SLOPE_RANGE_DEG)
     # grains: dem.seed; mud: sph.realization_seed (round-off-sized start offsets)
-    seed_table, seed_key, first_seed = (("dem", "seed", base.dem.seed) if base.solver == "dem"
-                                        else ("sph", "realization_seed",
-                                              base.sph.realization_seed or SMALLEST_SEED))
-    seeds = ensemble_seeds(first_seed, members) if members > 1 else [None]
+    seed_table, seed_key = ("dem", "seed") if base.solver == "dem" else ("sph", "realization_seed")
+    seeds = ensemble_seeds(base_seed(base), members) if members > 1 else [None]
 
     def build(slope, seed, member, factor):
         variant = _merge(table, {"scene": {"slope_deg": slope}}, context)

@@ -38,3 +38,11 @@ def ensemble_seeds(base_seed, count, stride=SEED_STRIDE):
     if isinstance(count, bool) or not isinstance(count, int) or count < 1:
         raise CaseError(f"seeds = {count!r}: allowed: a whole number >= 1")
     return [primes_from(int(base_seed) + stride * k, 1)[0] for k in range(count)]
+
+
+def base_seed(case):
+    """The seed an ensemble of the case starts from: dem.seed (grains), else
+    sph.realization_seed, else SMALLEST_SEED."""
+    if case.dem is not None:
+        return case.dem.seed
+    return (case.sph.realization_seed if case.sph is not None else None) or SMALLEST_SEED

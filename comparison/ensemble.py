@@ -24,7 +24,7 @@ import numpy as np
 
 from cases import CaseError
 from cases.results import atomic_write_json, atomic_write_text
-from cases.seeds import SMALLEST_SEED, ensemble_seeds
+from cases.seeds import base_seed, ensemble_seeds
 
 def with_seed(case, seed):
     """The case with dem.seed = seed (a grain case) or sph.realization_seed = seed (an
@@ -37,14 +37,6 @@ def with_seed(case, seed):
         return case.with_sph(realization_seed=int(seed))
     raise CaseError(f"seed = {seed!r}: only cases with a [dem] or [sph] table take a seed; "
                     f"{case.name} is run by {case.solver}")
-
-
-def base_seed(case):
-    """The seed an ensemble of the case starts from: dem.seed, else
-    sph.realization_seed, else the smallest seed (cases.seeds.SMALLEST_SEED)."""
-    if case.dem is not None:
-        return case.dem.seed
-    return (case.sph.realization_seed if case.sph is not None else None) or SMALLEST_SEED
 
 
 def flatten(summary, prefix=""):

@@ -142,11 +142,12 @@ def check_restart(spacing, slope_deg, out, threads=1, end_time=2.0):
         result["difference"][key + "_relative"] = restarted[key] / full[key] - 1.0
     result["difference"]["impact_time_s"] = restarted["impact_time_s"] - full["impact_time_s"]
     result["difference"]["p_peak_time_s"] = restarted["p_peak_time_s"] - full["p_peak_time_s"]
-    from cases.seeds import SMALLEST_SEED, ensemble_seeds
+    from cases.seeds import base_seed, ensemble_seeds
 
     state = pair_dir / "undisturbed" / STATE_AT_FRONT
     realizations = []
-    for k, seed in enumerate(ensemble_seeds(SMALLEST_SEED, RESTART_REALIZATIONS), start=1):
+    seeds = ensemble_seeds(base_seed(obstacle_case), RESTART_REALIZATIONS)
+    for k, seed in enumerate(seeds, start=1):
         folder = out / f"restarted_realization_{k}"
         if not (folder / "run.json").exists():
             run_flume(obstacle_case.with_sph(realization_seed=seed), folder, progress=False,
