@@ -78,6 +78,17 @@ class SphNumerics:
                                                     low=0.0, high=10.0, default=2.0)
     realization_seed: int | None = quantity("realization_seed", "count", low=0, high=2**31 - 1,
                                             optional=True)
+    # the speed of sound of an obstacle run's impact (None: one c throughout): the run
+    # switches to it when the surge front is within impact_lead_m of the obstacle face
+    # and back to c impact_hold_s after the front's arrival at the face, each switch
+    # keeping every particle's pressure. The filtered impact peak follows c up to the study's 150 m/s while the
+    # approach flow and the plateau do not (README, the mud flume's accuracy check), so
+    # only the impact pays for it
+    impact_sound_speed: float | None = quantity("impact_sound_speed_m_s", "m/s", low=0.0,
+                                                high=1e4, low_inclusive=False, optional=True)
+    impact_lead: float = quantity("impact_lead_m", "m", low=0.0, high=1.0, default=0.03)
+    impact_hold: float = quantity("impact_hold_s", "s", low=0.0, high=100.0,
+                                  low_inclusive=False, default=0.05)
 
     def __post_init__(self):
         check_dataclass(self, "sph")

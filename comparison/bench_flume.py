@@ -6,7 +6,10 @@ particle-steps per second, and estimates the wall time of a full obstacle run at
 the target spacing (1.25 mm, 2 s simulated): particles = the reservoir's plus a
 flowing layer of the study's thickness (25 mm) from the gate to the wall, steps =
 simulated time / the time step that the limits give at the target spacing (the
-acoustic and viscous limits, whichever binds), at the measured per-particle rate.
+acoustic and viscous limits, whichever binds), at the measured per-particle rate; the
+impact's span (lead over the expected speed, plus the hold) at the impact's speed of
+sound (sph.impact_sound_speed_m_s), the rest at c. The window itself runs before any
+impact, at c.
 Also the obstacle run as the pair now runs it: from the undisturbed run's state with
 the front 0.2 m upstream of the obstacle until the pressure plateau holds,
 `restarted_span_s` of simulated time (0.95 s: measured at 5 mm, 12 deg, restart at
@@ -32,14 +35,28 @@ def estimate_full_run(case, particle_steps_per_s, end_time_s):
     h = num.smoothing_ratio * d
     particles = (scene.reservoir_length * scene.reservoir_depth
                  + FLOW_THICKNESS_M * (scene.obstacle_position - scene.gate_x_downstream)) / d**2
-    c = sound_speed(case).value
     eta = viscosity_max(case).value
-    limits = [h / c]
-    if math.isfinite(eta):
-        limits.append(case.material.density * h * h / eta)
-    dt = num.time_step_factor * min(limits)
-    steps = end_time_s / dt
+
+    def time_step(c):
+        limits = [h / c]
+        if math.isfinite(eta):
+            limits.append(case.material.density * h * h / eta)
+        return num.time_step_factor * min(limits)
+
+    impact_span = impact_span_s(case)
+    steps = (end_time_s - impact_span) / time_step(sound_speed(case).value)
+    if impact_span > 0.0:
+        steps += impact_span / time_step(num.impact_sound_speed)
     return particles, steps, particles * steps / particle_steps_per_s
+
+
+def impact_span_s(case):
+    """Simulated seconds [s] an obstacle run spends at sph.impact_sound_speed_m_s (0 without
+    it): the front's time over the lead at the scene's expected speed, plus the hold."""
+    num = case.sph
+    if num.impact_sound_speed is None or case.scene.obstacle_height is None:
+        return 0.0
+    return num.impact_lead / case.scene.expected_speed(case.material) + num.impact_hold
 
 
 def run_flume_benchmark(window_spacing=0.0025, window_s=0.1, target_spacing=0.00125,
@@ -65,4 +82,8 @@ def run_flume_benchmark(window_spacing=0.0025, window_s=0.1, target_spacing=0.00
             "restarted_span_s": restarted_span_s,
             "estimated_restarted_obstacle_run_s": restarted,
             "estimated_pair_s": seconds + restarted,
+            "impact_sound_speed_m_s": target.sph.impact_sound_speed,
+            "impact_span_s": impact_span_s(target),
+            "estimated_full_run_one_c_s": estimate_full_run(
+                target.with_sph(impact_sound_speed=None), rate, target_end_time_s)[2],
             "binding_limit_window": records.diagnostics["time_step_binding_limit"]}

@@ -180,7 +180,8 @@ def cmd_bench_flume(args):
     summary = run_flume_benchmark(window_s=args.window, threads=args.threads)
     _emit(summary, args.json, ["window_wall_time_s", "window_steps", "particle_steps_per_s",
                                "estimated_particles", "estimated_steps",
-                               "estimated_full_run_s", "estimated_restarted_obstacle_run_s",
+                               "estimated_full_run_s", "estimated_full_run_one_c_s",
+                               "impact_span_s", "estimated_restarted_obstacle_run_s",
                                "estimated_pair_s"])
     return 0
 

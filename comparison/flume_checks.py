@@ -113,6 +113,8 @@ def _signals_row(folder):
             (run.get("started_from") or {}).get("time_s", 0.0), "wall_time_s": run["wall_time_s"],
             "particle_steps": run["particle_steps"], "steps": run["steps"], "reason": run["reason"],
             "sound_speed_m_s": run["sound_speed_m_s"],
+            "impact_sound_speed_m_s": (run.get("impact_sound_speed") or {}).get(
+                "sound_speed_m_s"),
             "viscosity_max_pa_s": run["viscosity_max_pa_s"]}
 
 
@@ -257,39 +259,48 @@ def check_settings(spacing, slope_deg, out, threads=1, end_time=2.0, sound_speed
     state = lead_dir / STATE_AT_FRONT
     if not state.exists():
         undisturbed_state = pair_dir / "undisturbed" / STATE_AT_FRONT
-        run_flume(obstacle_case.with_run(end_time=summary["impact_time_s"] + 0.05), lead_dir,
+        run_flume(obstacle_case.with_run(end_time=summary["impact_time_s"] + 0.05).with_sph(
+                  impact_sound_speed=None), lead_dir,
                   progress=False, threads=threads, start_from=undisturbed_state,
                   save_state_at_front_m=obstacle_case.scene.obstacle_position - SETTINGS_LEAD_M)
     t0 = json.loads(Path(str(state) + ".json").read_text())["time_s"]
     ours_c = json.loads((lead_dir / "run.json").read_text())["sound_speed_m_s"]
-    # a round-off perturbation of ours (c changed by 1e-9: densities rescaled, rates
-    # re-evaluated): the run-to-run scatter against which the settings are judged
-    variants = {"ours": {}, "ours_roundoff": {"sound_speed": ours_c * (1.0 + 1e-9)},
-                "study": {"sound_speed": STUDY_SOUND_SPEED_M_S,
+    # ours: the shipped case's numerics, the impact's speed of sound included; every other
+    # variant runs at one c throughout (impact_sound_speed None)
+    shipped = load_case("mud_flume").sph
+    ours = {"impact_sound_speed": shipped.impact_sound_speed,
+            "impact_lead": shipped.impact_lead, "impact_hold": shipped.impact_hold}
+    # a round-off perturbation of ours at one c (c changed by 1e-9: densities rescaled,
+    # rates re-evaluated): the run-to-run scatter against which the settings are judged
+    one_c = {"impact_sound_speed": None}
+    variants = {"ours": ours, "ours_one_c": one_c,
+                "ours_roundoff": {**one_c, "sound_speed": ours_c * (1.0 + 1e-9)},
+                "study": {**one_c, "sound_speed": STUDY_SOUND_SPEED_M_S,
                           "viscosity_max": STUDY_VISCOSITY_MAX_PA_S},
-                "study_c_only": {"sound_speed": STUDY_SOUND_SPEED_M_S},
-                "study_eta_max_only": {"viscosity_max": STUDY_VISCOSITY_MAX_PA_S},
-                **{f"c_{c:g}": {"sound_speed": float(c)} for c in sound_speeds}}
+                "study_c_only": {**one_c, "sound_speed": STUDY_SOUND_SPEED_M_S},
+                "study_eta_max_only": {**one_c, "viscosity_max": STUDY_VISCOSITY_MAX_PA_S},
+                **{f"c_{c:g}": {**one_c, "sound_speed": float(c)} for c in sound_speeds}}
     # which of c's effects is the regularisation that scales with it: the density
     # diffusion acts as delta c, the filter every 20 x 0.25 h / c
     h = obstacle_case.sph.smoothing_ratio * spacing
     diffusion, ratio = obstacle_case.sph.density_diffusion, STUDY_SOUND_SPEED_M_S / ours_c
     study_filter = density_filter_interval(obstacle_case, h, STUDY_SOUND_SPEED_M_S).value
     variants.update({
-        "ours_study_diffusion": {"density_diffusion": diffusion * ratio},
-        "ours_study_filter": {"density_filter_interval": study_filter},
-        "ours_study_regularisation": {"density_diffusion": diffusion * ratio,
+        "ours_study_diffusion": {**one_c, "density_diffusion": diffusion * ratio},
+        "ours_study_filter": {**one_c, "density_filter_interval": study_filter},
+        "ours_study_regularisation": {**one_c, "density_diffusion": diffusion * ratio,
                                       "density_filter_interval": study_filter},
         "study_c_our_regularisation": {
-            "sound_speed": STUDY_SOUND_SPEED_M_S, "density_diffusion": diffusion / ratio,
+            **one_c, "sound_speed": STUDY_SOUND_SPEED_M_S, "density_diffusion": diffusion / ratio,
             "density_filter_interval": density_filter_interval(obstacle_case, h, ours_c).value}})
     if only:
         unknown = set(only) - set(variants)
         if unknown:
             raise ValueError(f"--variants {','.join(sorted(unknown))}: allowed: "
                              f"{', '.join(variants)}")
-        # ours and the study's are what the others are compared with
-        variants = {n: v for n, v in variants.items() if n in set(only) | {"ours", "study"}}
+        # ours (shipped and at one c) and the study's are what the others are compared with
+        variants = {n: v for n, v in variants.items()
+                    if n in set(only) | {"ours", "ours_one_c", "study"}}
     rows, failed = {}, {}
     for name, numerics in variants.items():
         folder = out / f"settings_{name}"
@@ -320,6 +331,7 @@ def check_settings(spacing, slope_deg, out, threads=1, end_time=2.0, sound_speed
         name: {**filtered_agreement(out / f"settings_{name}", out / "settings_study"),
                "wall_time_ratio_to_ours": rows[name]["wall_time_s"] / rows["ours"]["wall_time_s"],
                "sound_speed_m_s": rows[name]["sound_speed_m_s"],
+               "impact_sound_speed_m_s": rows[name]["impact_sound_speed_m_s"],
                "viscosity_max_pa_s": rows[name]["viscosity_max_pa_s"]}
         for name in variants if name != "study"}
     atomic_write_json(out / "settings.json", result)

@@ -154,6 +154,83 @@ class SaveStateAtFront:
         return {"saved_state_s": model.time_s}
 
 
+SOUND_SPEED_SWITCHES = "sound_speed_switches.json"
+
+
+class ImpactSoundSpeed:
+    """Operation of an obstacle run (sph.impact_sound_speed_m_s), checked every
+    interval_s [s]: the first time the surge front is at or past x_switch [m] the model's
+    speed of sound becomes impact_c [m/s] (density filter every impact_filter_interval_s);
+    the first time after that the front is within one spacing of the obstacle face x_face
+    [m] is the arrival; hold_s [s] after the arrival the speed of sound is base_c again
+    (base_filter_interval_s). Counting the hold from the arrival keeps the impact inside
+    the window at every slope (the front takes 12 ms over the last 0.03 m at 12 deg, and
+    longer on low slopes). Each switch keeps every particle's pressure
+    (Model.set_sound_speed). The events (up, arrival, down: time_s, sound_speed_m_s,
+    front_m) are written to path (atomic JSON); a resumed run reads them back
+    (rewind_to)."""
+
+    def __init__(self, path, x_switch, x_face, impact_c, base_c, hold_s,
+                 impact_filter_interval_s, base_filter_interval_s, particle_spacing,
+                 interval_s):
+        self.path = Path(path)
+        self.x_switch, self.x_face, self.hold_s = float(x_switch), float(x_face), float(hold_s)
+        self.spacing = float(particle_spacing)
+        self.impact = (float(impact_c), float(impact_filter_interval_s))
+        self.base = (float(base_c), float(base_filter_interval_s))
+        self.front = SurgeFront("front", interval_s, particle_spacing)
+        self.schedule = Schedule(interval_s)
+        self.events = []
+
+    def rewind_to(self, time_s):
+        """Keep the written events up to time_s [s] (a run resumed from a checkpoint
+        there: an event written after it is taken again)."""
+        if self.path.exists():
+            self.events = [e for e in json.loads(self.path.read_text())
+                           if e["time_s"] <= time_s + 1e-12]
+
+    def _event(self, model, name, front, speed_and_filter=None):
+        if speed_and_filter is not None:
+            model.set_sound_speed(*speed_and_filter)
+        self.events.append({"event": name, "time_s": model.time_s,
+                            "sound_speed_m_s": model.prm.c, "front_m": front})
+        atomic_write_json(self.path, self.events)
+        return {"sound_speed_m_s": model.prm.c}
+
+    def apply(self, model):
+        done = [e["event"] for e in self.events]
+        if "up" not in done:
+            front = self.front.position(model.view())
+            if front >= self.x_switch:
+                self._event(model, "up", front, self.impact)
+                done.append("up")
+        if "up" in done and "arrival" not in done:
+            front = self.front.position(model.view())
+            if front >= self.x_face - self.spacing:
+                return self._event(model, "arrival", front)
+        elif "arrival" in done and "down" not in done and \
+                model.time_s >= self.events[-1]["time_s"] + self.hold_s - 1e-12:
+            return self._event(model, "down", None, self.base)
+        return {}
+
+
+def impact_sound_speed(case, model, folder):
+    """The ImpactSoundSpeed operation of an obstacle case with sph.impact_sound_speed_m_s
+    (None otherwise), with the filter intervals sph.defaults gives at either c."""
+    from .defaults import density_filter_interval
+
+    num, scene = case.sph, case.scene
+    if num.impact_sound_speed is None or scene.obstacle_height is None:
+        return None
+    h = num.smoothing_ratio * num.particle_spacing
+    base_c = model.report.sound_speed.value
+    return ImpactSoundSpeed(
+        Path(folder) / SOUND_SPEED_SWITCHES, scene.obstacle_position - num.impact_lead,
+        scene.obstacle_position, num.impact_sound_speed, base_c, num.impact_hold,
+        density_filter_interval(case, h, num.impact_sound_speed).value,
+        density_filter_interval(case, h, base_c).value, num.particle_spacing, PROFILE_INTERVAL_S)
+
+
 def run_flume(case, out_dir, allow_coarse=False, sensor_thicknesses=None, progress=True,
               threads=None, resume=False, save_state_at_front_m=None, start_from=None,
               stop_on_plateau=True):
@@ -187,6 +264,13 @@ def run_flume(case, out_dir, allow_coarse=False, sensor_thicknesses=None, progre
     if save_state_at_front_m is not None:
         operations.append(SaveStateAtFront(results.path / STATE_AT_FRONT, save_state_at_front_m,
                                            spacing, case.run.sample_interval))
+    impact = impact_sound_speed(case, model, results.path)
+    if impact is not None:
+        operations.append(impact)
+        print(f"speed of sound {impact.impact[0]:g} m/s from the front's passing "
+              f"{case.sph.impact_lead:g} m upstream of the obstacle to {impact.hold_s:g} s "
+              f"after its arrival there (sph.impact_sound_speed_m_s), {impact.base[0]:g} "
+              f"m/s otherwise")
     sensors = flume_sensors(case, spacing, sensor_thicknesses)
     sensors.append(MassBooks("mass_books", model, case.run.sample_interval))
     simulation = Simulation(model, results, sensors, case.run.end_time,
@@ -205,6 +289,8 @@ def run_flume(case, out_dir, allow_coarse=False, sensor_thicknesses=None, progre
     started_from = None
     if resume and (results.path / "checkpoint.npz").exists():
         simulation.resume_from(results.path / "checkpoint.npz")
+        if impact is not None:
+            impact.rewind_to(model.time_s)
         previous = results.path / "started_from.json"
         if previous.exists():
             started_from = json.loads(previous.read_text())
@@ -227,8 +313,13 @@ def run_flume(case, out_dir, allow_coarse=False, sensor_thicknesses=None, progre
         "wall_time_s": outcome.wall_time_s, "particle_steps": outcome.particle_steps,
         "particle_steps_per_s": outcome.particle_steps_per_s,
         "fluid_particles_final": int(model.pa.fluid_idx.size),
-        "sound_speed_m_s": model.prm.c, "viscosity_max_pa_s": model.prm.viscosity_max,
-        "density_filter_interval_s": model.prm.filter_interval or None,
+        "sound_speed_m_s": model.report.sound_speed.value,
+        "viscosity_max_pa_s": model.prm.viscosity_max,
+        "density_filter_interval_s": model.report.density_filter_interval.value or None,
+        "impact_sound_speed": None if impact is None else {
+            "sound_speed_m_s": impact.impact[0], "lead_m": case.sph.impact_lead,
+            "hold_s": impact.hold_s, "switch_front_m": impact.x_switch,
+            "events": impact.events},
         "reservoir_mode": scene.reservoir_mode, "started_from": started_from,
         "stop_rule": ({"kind": simulation.steady.what, "series": simulation.steady.series.path.stem,
                        "column": simulation.steady.series.columns[simulation.steady.column],

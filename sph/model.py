@@ -189,6 +189,31 @@ class Model:
         self.pa.x[by_id] += rng.uniform(-amplitude, amplitude, by_id.size)
         self.pa.z[by_id] += rng.uniform(-amplitude, amplitude, by_id.size)
 
+    def set_sound_speed(self, sound_speed, filter_interval=None):
+        """Switch the speed of sound to `sound_speed` [m/s] mid-run, keeping every fluid
+        particle's pressure: rho - rho0 = p / c^2 is rescaled by (c_old / c_new)^2 (a
+        density field left as it is would jump its pressures by that factor). The wall
+        repulsion (a fraction of c^2) and the time-step floor (a fraction of h / c) follow
+        c; filter_interval [s]: the density filter's new interval (None: kept). The rates
+        and the next time step are re-evaluated at the new c."""
+        old = self.prm.c
+        if sound_speed == old and filter_interval in (None, self.prm.filter_interval):
+            return
+        rescale_to_sound_speed(self.pa.rho, self.pa.fluid_idx, self.prm.rho0, old, sound_speed)
+        self.replace_sound_speed(sound_speed, filter_interval)
+        evaluate_rates(self.pa, self.prm, self.nbr_start, self.nbr, self.pair_factor)
+        self.dt = next_time_step(self.pa, self.prm, np.zeros(len(COUNTER_NAMES), dtype=np.int64))
+
+    def replace_sound_speed(self, sound_speed, filter_interval=None):
+        """The parameters of set_sound_speed alone (the densities, rates and time step
+        left as they are: a checkpoint written at that speed of sound carries them)."""
+        ratio = sound_speed / self.prm.c
+        self.prm = self.prm._replace(
+            c=float(sound_speed), repulsion_strength=self.prm.repulsion_strength * ratio**2,
+            dt_min=self.prm.dt_min / ratio,
+            filter_interval=self.prm.filter_interval if filter_interval is None
+            else float(filter_interval))
+
     # stepping -----------------------------------------------------------------------------
     def _rebuild(self):
         self.nbr_start, self.nbr, self.pair_factor = rebuild_list(self.pa, self.prm)
@@ -339,6 +364,14 @@ class Model:
         for solid in solids:
             bad |= solid.shape.contains(x, z, margin=margin)
         return f[bad]
+
+
+def rescale_to_sound_speed(rho, fluid_idx, rho0, old_sound_speed, new_sound_speed):
+    """In place: the fluid densities [kg/m3] that give, at new_sound_speed [m/s], the
+    pressures they gave at old_sound_speed (P = c^2 (rho - rho0))."""
+    if old_sound_speed == new_sound_speed:
+        return
+    rho[fluid_idx] = rho0 + (rho[fluid_idx] - rho0) * (old_sound_speed / new_sound_speed) ** 2
 
 
 @dataclass(frozen=True)

@@ -305,7 +305,7 @@ def save_checkpoint(path, model):
     arrays.update(nbr_start=model.nbr_start, nbr=model.nbr, pair_factor=model.pair_factor,
                   ids=model.ids, counters=model.counters,
                   numerics=np.array([model.prm.c, model.prm.viscosity_max,
-                                     model.report.particle_spacing]),
+                                     model.report.particle_spacing, model.prm.filter_interval]),
                   clocks=np.array([model.time_s, model.dt, model.step_count,
                                    model.max_density_deviation, model.builds_at_reorder,
                                    model.initial_fluid_mass, model.inserted_mass,
@@ -330,6 +330,11 @@ def load_checkpoint(path, model):
     model.builds_at_reorder = int(clocks[4])
     model.initial_fluid_mass, model.inserted_mass, model.removed_mass = (
         float(clocks[5]), float(clocks[6]), float(clocks[7]))
+    numerics = data["numerics"] if "numerics" in data.files else None
+    if numerics is not None and numerics.size >= 4 and (
+            numerics[0] != model.prm.c or numerics[3] != model.prm.filter_interval):
+        # written while the run's speed of sound was switched (flume obstacle runs)
+        model.replace_sound_speed(float(numerics[0]), float(numerics[3]))
     if not math.isfinite(model.dt):
         raise ValueError(f"checkpoint {path}: time step is not finite")
     return model
@@ -351,7 +356,7 @@ def graft_fluid_state(model, path, new_solids=()):
     otherwise the state's rates are kept, so that a run with walls the fluid has not
     reached continues as the run that wrote the state would have."""
     from .interactions import BOUNDARY, FLUID
-    from .model import PER_PARTICLE_FIELDS
+    from .model import PER_PARTICLE_FIELDS, rescale_to_sound_speed
 
     data = np.load(path)
     spacing = model.report.particle_spacing
@@ -381,10 +386,9 @@ def graft_fluid_state(model, path, new_solids=()):
     ids = np.concatenate([old_ids, start + np.arange(int(walls.sum()))])
     same_numerics = numerics is not None and numerics[0] == model.prm.c and (
         numerics[1] == model.prm.viscosity_max)
-    if numerics is not None and numerics[0] != model.prm.c:
-        rho0 = model.prm.rho0
-        fields["rho"][:n_fluid] = rho0 + (fields["rho"][:n_fluid] - rho0) * (
-            numerics[0] / model.prm.c) ** 2
+    if numerics is not None:
+        rescale_to_sound_speed(fields["rho"], np.arange(n_fluid), model.prm.rho0, numerics[0],
+                               model.prm.c)
     kept = {name: fields[name][:n_fluid].copy() for name in PER_PARTICLE_FIELDS
             if name not in _STATE_FIELDS_RECOMPUTED}
     kinds = fields["kind"]

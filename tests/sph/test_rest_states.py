@@ -13,28 +13,7 @@ pytestmark = pytest.mark.verification
 GRAVITY = 9.81
 
 
-def tank_case(column_height, spacing, slope_deg=0.0):
-    return loads_case(f"""
-name = "hydrostatic"
-[material]
-kind = "fluid"
-density_kg_m3 = 1000.0
-consistency_pa_sn = 0.001
-[scene]
-kind = "tank"
-width_m = {column_height!r}
-height_m = {2 * column_height!r}
-column_width_m = {column_height!r}
-column_height_m = {column_height!r}
-slope_deg = {slope_deg!r}
-[sph]
-particle_spacing_m = {spacing!r}
-[run]
-end_time_s = 0.6
-""")
-
-
-def test_hydrostatic_pressure_in_a_box():
+def test_hydrostatic_pressure_in_a_box(tank_case):
     height, spacing = 0.1, 0.005
     case = tank_case(height, spacing)
     model = Model.from_case(case)
