@@ -76,6 +76,12 @@ class SphNumerics:
                                       default="off")
     particle_shifting_coefficient: float = quantity("particle_shifting_coefficient", "",
                                                     low=0.0, high=10.0, default=2.0)
+    # 1: shift after every step taken (by that step's dt); N > 1: at every multiple of N
+    # nominal acoustic steps (N x 0.25 h / c of simulated time, c the case's, kept
+    # through an impact's switch) by that interval as dt, the same drift per second at
+    # about 1/N of the cost (two neighbour passes, which doubled the 1.25 mm flume step)
+    particle_shifting_period: int = quantity("particle_shifting_period_steps", "count", low=1,
+                                             high=10000, default=1)
     realization_seed: int | None = quantity("realization_seed", "count", low=0, high=2**31 - 1,
                                             optional=True)
     # the speed of sound of an obstacle run's impact (None: one c throughout): the run

@@ -134,15 +134,28 @@ def write_table(campaign, out):
     return frame
 
 
+# the obstacle height [m] a cost estimate assumes before the undisturbed run has measured h
+ESTIMATE_OBSTACLE_HEIGHT_M = 0.02
+
+
 def estimate_case(entry, rates):
-    """(particles or atoms, steps, seconds) expected for one pair (two runs unless the
-    obstacle height is given)."""
+    """(particles or atoms, steps of the obstacle run, seconds) expected for one pair (two
+    runs unless the obstacle height is given)."""
     case = entry.case
     runs = 1 if entry.obstacle_height is not None else 2
     if case.solver == "sph":
         from .bench_flume import estimate_full_run
-        particles, steps, _ = estimate_full_run(case, 1.0, case.run.end_time)
+        # the obstacle run's impact at sph.impact_sound_speed_m_s costs more steps than the
+        # undisturbed run's (which has no impact); the height itself does not matter here
+        obstacle = case if case.scene.obstacle_height is not None else case.with_scene(
+            obstacle_height=entry.obstacle_height or ESTIMATE_OBSTACLE_HEIGHT_M)
+        particles, steps, _ = estimate_full_run(obstacle, 1.0, case.run.end_time)
         seconds = particles * steps / rates["sph"]
+        if runs == 2:
+            free_steps = estimate_full_run(case.with_scene(obstacle_height=None), 1.0,
+                                           case.run.end_time)[1]
+            seconds += particles * free_steps / rates["sph"]
+        return particles, steps, seconds
     else:
         from dem_bridge.contact import time_step
         from dem_bridge.geometry import fill_grain_count

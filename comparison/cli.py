@@ -120,6 +120,8 @@ def cmd_run(args):
     if case.solver == "sph":
         if args.spacing:
             case = case.with_sph(particle_spacing=args.spacing)
+        if args.impact_sound_speed is not None:
+            case = case.with_sph(impact_sound_speed=args.impact_sound_speed or None)
         from sph.model import check_resolution
         check_resolution(case, args.allow_coarse)
     from comparison.solvers import make_solver
@@ -364,6 +366,9 @@ def build_parser():
     run.add_argument("--no-plateau-stop", action="store_true",
                      help="run the obstacle run to --end-time even once the wall-pressure "
                      "plateau holds")
+    run.add_argument("--impact-sound-speed", type=float,
+                     help="mud: the obstacle run's speed of sound [m/s] over the impact "
+                     "(sph.impact_sound_speed_m_s; 0: one c throughout)")
     run.add_argument("--threads", type=int, help="numba threads")
     run.add_argument("--ranks", type=int, help="MPI ranks of a LIGGGHTS flow run")
     run.add_argument("--seed", type=int, help="grains: dem.seed of the LIGGGHTS decks "

@@ -15,9 +15,10 @@ figures and writing them to OUT/<check>.json:
   python -m comparison.flume_checks settings [--spacing M] [--slope DEG] [--out DIR]
                                              [--sound-speeds C,C,...]
       from one state of the obstacle run shortly before impact (front 0.03 m upstream),
-      0.3 s at our numerics (c and eta_max derived) and at the study's (c = 150 m/s,
-      eta_max = 1000 Pa s), plus each of the two changes alone, ours at each further
-      c, ours with the study's density diffusion (delta c) and filter interval and the
+      0.3 s at our numerics (as shipped: c and eta_max derived, the impact's speed of
+      sound sph.impact_sound_speed_m_s over the impact; and at one c throughout,
+      ours_one_c) and at the study's (c = 150 m/s, eta_max = 1000 Pa s), plus each of
+      the two changes alone, ours at each further c (one c throughout), ours with the study's density diffusion (delta c) and filter interval and the
       study's c with ours (a run that blows up is listed under "failed"), and ours
       perturbed at round-off (c x (1 + 1e-9)) for the scatter of one
       realization: the filtered global pressure's max and rms relative difference,
@@ -118,8 +119,29 @@ def _signals_row(folder):
             "viscosity_max_pa_s": run["viscosity_max_pa_s"]}
 
 
+def ran_as(folder, case, record="run.json", case_file="case.toml"):
+    """Whether folder holds a finished run (its `record`) of `case` (its `case_file`,
+    loaded, equals it): a check reuses a run only then, and sets a folder of another definition
+    aside (folder.superseded-N) so that nothing is lost."""
+    folder = Path(folder)
+    if not folder.exists():
+        return False
+    written = folder / case_file
+    # compared as loaded, so that a key added later with the old behaviour as its default
+    # (sph.particle_shifting_period_steps = 1) does not make an old run another case
+    if (folder / record).exists() and written.exists() and load_case(written) == case:
+        return True
+    if (folder / record).exists() or written.exists():
+        kept = next(folder.with_name(f"{folder.name}.superseded-{n}") for n in range(1, 10**6)
+                    if not folder.with_name(f"{folder.name}.superseded-{n}").exists())
+        folder.rename(kept)
+        print(f"{folder}: holds another definition of its case; moved to {kept}")
+    return False
+
+
 def _pair(case, folder, threads):
-    if not (folder / "summary.json").exists():
+    if not ran_as(folder, case.with_scene(obstacle_height=None), "summary.json",
+                  "undisturbed/case.toml"):
         run_pair(case, folder, make_solver(case, threads=threads, progress=False))
     return json.loads((folder / "summary.json").read_text())
 
@@ -132,7 +154,7 @@ def check_restart(spacing, slope_deg, out, threads=1, end_time=2.0):
     summary = _pair(case, pair_dir, threads)
     obstacle_case = load_case(pair_dir / "obstacle" / "case.toml")
     full_dir = out / "obstacle_from_t0"
-    if not (full_dir / "run.json").exists():
+    if not ran_as(full_dir, obstacle_case):
         run_flume(obstacle_case, full_dir, progress=False, threads=threads)
     restarted, full = _signals_row(pair_dir / "obstacle"), _signals_row(full_dir)
     result = {"spacing_m": spacing, "slope_deg": slope_deg,
@@ -151,9 +173,9 @@ def check_restart(spacing, slope_deg, out, threads=1, end_time=2.0):
     seeds = ensemble_seeds(base_seed(obstacle_case), RESTART_REALIZATIONS)
     for k, seed in enumerate(seeds, start=1):
         folder = out / f"restarted_realization_{k}"
-        if not (folder / "run.json").exists():
-            run_flume(obstacle_case.with_sph(realization_seed=seed), folder, progress=False,
-                      threads=threads, start_from=state)
+        realization = obstacle_case.with_sph(realization_seed=seed)
+        if not ran_as(folder, realization):
+            run_flume(realization, folder, progress=False, threads=threads, start_from=state)
         realizations.append(_signals_row(folder))
     spread = {}
     for key in ("p_peak_pa", "p_plateau_pa", "impact_time_s"):
@@ -257,11 +279,12 @@ def check_settings(spacing, slope_deg, out, threads=1, end_time=2.0, sound_speed
     # the state shortly before impact: an obstacle run (ours) from the pair's restart state
     lead_dir = out / "settings_lead"
     state = lead_dir / STATE_AT_FRONT
-    if not state.exists():
+    lead_case = obstacle_case.with_run(end_time=summary["impact_time_s"] + 0.05).with_sph(
+        impact_sound_speed=None)
+    if not (ran_as(lead_dir, lead_case) and state.exists()):
         undisturbed_state = pair_dir / "undisturbed" / STATE_AT_FRONT
-        run_flume(obstacle_case.with_run(end_time=summary["impact_time_s"] + 0.05).with_sph(
-                  impact_sound_speed=None), lead_dir,
-                  progress=False, threads=threads, start_from=undisturbed_state,
+        run_flume(lead_case, lead_dir, progress=False, threads=threads,
+                  start_from=undisturbed_state,
                   save_state_at_front_m=obstacle_case.scene.obstacle_position - SETTINGS_LEAD_M)
     t0 = json.loads(Path(str(state) + ".json").read_text())["time_s"]
     ours_c = json.loads((lead_dir / "run.json").read_text())["sound_speed_m_s"]
@@ -304,10 +327,10 @@ def check_settings(spacing, slope_deg, out, threads=1, end_time=2.0, sound_speed
     rows, failed = {}, {}
     for name, numerics in variants.items():
         folder = out / f"settings_{name}"
-        if not (folder / "run.json").exists():
-            variant = obstacle_case.with_run(end_time=t0 + SETTINGS_WINDOW_S)
-            if numerics:
-                variant = variant.with_sph(**numerics)
+        variant = obstacle_case.with_run(end_time=t0 + SETTINGS_WINDOW_S)
+        if numerics:
+            variant = variant.with_sph(**numerics)
+        if not ran_as(folder, variant):
             try:
                 run_flume(variant, folder, progress=False, threads=threads, start_from=state,
                           stop_on_plateau=False)

@@ -35,7 +35,8 @@ Parameters = collections.namedtuple("Parameters", [
     "viscosity_max", "density_diffusion", "artificial_viscosity", "time_step_factor",
     "filter_period", "filter_kind", "list_radius", "box_x_min", "box_z_min", "box_x_max",
     "box_z_max", "dt_min", "viscous_laplacian", "repulsion_radius", "repulsion_strength",
-    "particle_spacing", "shifting", "shifting_coefficient", "filter_interval"])
+    "particle_spacing", "shifting", "shifting_coefficient", "filter_interval",
+    "shifting_interval"])
 
 FILTER_NONE, FILTER_SHEPARD, FILTER_MEAN = 0, 1, 2
 
@@ -175,8 +176,8 @@ def _capped_count(pa):
 
 @numba.njit(cache=True)
 def filter_due(step_count, period_steps, time_before, time_after, interval_s):
-    """Whether the density filter runs after the step from time_before to time_after [s]
-    (step_count the run's steps so far): every period_steps steps, or, when interval_s
+    """Whether the density filter (or shifting) runs after the step from time_before to
+    time_after [s] (step_count the run's steps so far): every period_steps steps, or, when interval_s
     [s] > 0, at every step that crosses a multiple of interval_s (from the time alone, so
     a resumed run filters at the same steps)."""
     if interval_s > 0.0:
@@ -222,9 +223,12 @@ def advance(pa, prm, nbr_start, nbr, pair_factor, time, dt, t_end, max_steps, st
             filter_density(pa.x, pa.z, pa.rho, pa.mass, pa.kind, nbr_start, nbr, pa.fluid_idx,
                            prm.h, prm.period, prm.rho0, prm.c, prm.gx, prm.gz,
                            prm.filter_kind == FILTER_SHEPARD, pa.scratch)
-        if prm.shifting != SHIFT_OFF:
-            _shift(pa, prm, nbr_start, nbr, step, grad_x, grad_z, divergence, shift_x, shift_z,
-                   rho_grad_x, rho_grad_z)
+        # shifting_interval > 0: at its multiples, by the interval (sph.particle_shifting_period)
+        if prm.shifting != SHIFT_OFF and filter_due(step_count, 1, time, time_after,
+                                                    prm.shifting_interval):
+            _shift(pa, prm, nbr_start, nbr,
+                   prm.shifting_interval if prm.shifting_interval > 0.0 else step, grad_x,
+                   grad_z, divergence, shift_x, shift_z, rho_grad_x, rho_grad_z)
         time = time_after
         counters[6] += _capped_count(pa)
         counters[7] += pa.fluid_idx.shape[0]

@@ -163,7 +163,9 @@ class Model:
             repulsion_radius=num.wall_repulsion_radius * spacing,
             repulsion_strength=num.wall_repulsion_strength * c.value**2,
             particle_spacing=spacing, shifting=SHIFTING_KINDS[num.particle_shifting],
-            shifting_coefficient=num.particle_shifting_coefficient)
+            shifting_coefficient=num.particle_shifting_coefficient,
+            shifting_interval=0.0 if num.particle_shifting_period == 1 else
+            num.particle_shifting_period * defaults.NOMINAL_TIME_STEP_FACTOR * acoustic)
         report = NumericsReport(c, eta_max, filter_interval, h, spacing, int(pa.fluid_idx.size),
                                 int(pa.boundary_idx.size))
         model = cls(pa, params, report, ids=np.arange(n))

@@ -17,7 +17,9 @@ DEFAULTS_RULE = (
     "value past which the error stops falling, i.e. the knee of the Pareto front, with a "
     "stated margin to where the method fails: speed of sound c = 10 x max(expected speed, "
     "sqrt(g h)) (Mach 0.1, density varies ~1 %; a larger c costs steps in proportion and "
-    "buys no accuracy); time-step factor 0.25 (about 3 below the factor at which the "
+    "buys no accuracy), except over a wall's impact, whose filtered peak follows c up to "
+    "the study's 150 m/s: there the flume's obstacle run takes 150 m/s from the front "
+    "0.03 m upstream to 0.05 s after its arrival (sph.impact_sound_speed_m_s); time-step factor 0.25 (about 3 below the factor at which the "
     "film blows up, 0.725-1.04 in flume study stability; a smaller factor costs steps and "
     "buys no accuracy); "
     "eta_max = the apparent viscosity at 1 % of the mean shear rate u/h (the yield stress "
@@ -25,6 +27,11 @@ DEFAULTS_RULE = (
     "resolution: the coarsest whose error against the reference stays within the scene's "
     "target (film: 10 % of the analytic plug velocity), refined only where the measured "
     "quantity needs it.")
+
+
+# what the flume variants labelled "as shipped" change (mud_flume.toml's numerics): the
+# impact's speed of sound; the others run at one c
+SHIPPED_FLUME_CHANGES = (("impact_sound_speed_m_s", 150.0),)
 
 
 @dataclass(frozen=True)
@@ -111,10 +118,16 @@ def flume_variants(quick):
     c, eta_max, time-step factor; and at both spacings what the scene is modelled with:
     the obstacle run restarted from the undisturbed run's state 0.2 m upstream (restart)
     and the reservoir replaced by an inflow buffer at its measured discharge (inflow).
-    Reference: the finest spacing with half the default time-step factor. Default: 2.5 mm
-    (the working resolution) at the derived numerics, restarted (as the pair runs)."""
+    Every variant runs at one c throughout unless it is labelled "as shipped": then
+    with mud_flume.toml's impact speed of sound (the obstacle run switches to it over
+    the impact). None shifts particles. Reference: the finest spacing with half the default time-step factor, as
+    shipped. Default: 2.5 mm (the working resolution) as shipped, restarted (as the pair
+    runs)."""
+    impact = dict(SHIPPED_FLUME_CHANGES)
     out = [Variant("5 mm", {"spacing_m": 0.005}),
-           Variant("2.5 mm", {"spacing_m": 0.0025})]
+           Variant("2.5 mm", {"spacing_m": 0.0025}),
+           Variant("5 mm, as shipped", {"spacing_m": 0.005, **impact}),
+           Variant("2.5 mm, as shipped", {"spacing_m": 0.0025, **impact})]
     changes = (("c_multiple", (0.5, 2.0)), ("eta_multiple", (3.0,)),
                ("time_step_factor", (0.125, 0.5)))
     if quick:
@@ -123,9 +136,14 @@ def flume_variants(quick):
         for value in values:
             out.append(Variant(f"5 mm, {key} {value:g}", {"spacing_m": 0.005, key: value}))
     for spacing, label in ((0.005, "5 mm"), (0.0025, "2.5 mm")):
-        out.append(Variant(f"{label}, restarted", {"spacing_m": spacing, "restart": True},
+        out.append(Variant(f"{label}, restarted", {"spacing_m": spacing, "restart": True}))
+        out.append(Variant(f"{label}, restarted, as shipped",
+                           {"spacing_m": spacing, "restart": True, **impact},
                            default=spacing == 0.0025))
         out.append(Variant(f"{label}, inflow buffer", {"spacing_m": spacing, "inflow": True}))
-    out.append(Variant("2.5 mm, time_step_factor 0.125 (reference)",
-                       {"spacing_m": 0.0025, "time_step_factor": 0.125}, reference=True))
+    out.append(Variant("2.5 mm, time_step_factor 0.125",
+                       {"spacing_m": 0.0025, "time_step_factor": 0.125}))
+    out.append(Variant("2.5 mm, time_step_factor 0.125, as shipped (reference)",
+                       {"spacing_m": 0.0025, "time_step_factor": 0.125, **impact},
+                       reference=True))
     return out

@@ -135,3 +135,30 @@ def test_failing_case_is_recorded_and_the_others_run(tmp_path):
     assert {o.case_id: o.status for o in third} == {"mud_12deg": "skipped",
                                                     "short_12deg": "failed"}
     assert (out / "cases" / "short_12deg.superseded-1" / "failure.json").exists()
+
+
+def test_pair_estimate_charges_the_impact_window_to_the_obstacle_run_only():
+    from types import SimpleNamespace
+
+    from cases import load_case
+    from comparison.bench_flume import impact_span_s
+    from comparison.campaign import estimate_case
+    from sph.defaults import sound_speed
+
+    rates = {"sph": 1e6}
+    shipped = load_case("mud_flume")
+    one_c = shipped.with_sph(impact_sound_speed=None)
+    particles, steps, pair = estimate_case(SimpleNamespace(case=shipped, obstacle_height=None),
+                                           rates)
+    _, steps_one_c, pair_one_c = estimate_case(SimpleNamespace(case=one_c, obstacle_height=None),
+                                               rates)
+    # at one c the two runs cost alike; the impact's c adds span x (c_impact / c - 1) nominal
+    # acoustic steps (the acoustic limit binds at both speeds) to the obstacle run alone
+    span = impact_span_s(shipped.with_scene(obstacle_height=0.02))
+    h = shipped.sph.smoothing_ratio * shipped.sph.particle_spacing
+    extra = span * (shipped.sph.impact_sound_speed - sound_speed(shipped).value) / (
+        shipped.sph.time_step_factor * h)
+    assert span > 0.0
+    assert steps == pytest.approx(steps_one_c + extra, rel=1e-9)
+    assert pair == pytest.approx(pair_one_c + particles * extra / rates["sph"], rel=1e-9)
+    assert pair_one_c == pytest.approx(2 * particles * steps_one_c / rates["sph"], rel=1e-12)

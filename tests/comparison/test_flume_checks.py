@@ -44,3 +44,21 @@ def test_acoustic_ringing_is_filtered_out(tmp_path):
     ringing = filtered_agreement(_record(tmp_path / "ring", 1.0, ringing_pa=800.0), reference)
     assert abs(ringing["mean_relative"]) < 0.01 and abs(ringing["peak_relative"]) < 0.02
     assert ringing["passes"]
+
+
+def test_a_run_is_reused_only_for_its_own_case_and_another_is_set_aside(tmp_path):
+    from cases import load_case
+    from comparison.flume_checks import ran_as
+
+    case = load_case("mud_flume").with_sph(particle_spacing=SPACING)
+    other = case.with_sph(impact_sound_speed=None)
+    folder = tmp_path / "settings_ours"
+    assert not ran_as(folder, case)  # nothing there
+    folder.mkdir()
+    (folder / "case.toml").write_text(case.to_toml())
+    (folder / "run.json").write_text("{}")
+    assert ran_as(folder, case)
+    assert not ran_as(folder, other)
+    kept = tmp_path / "settings_ours.superseded-1"
+    assert not folder.exists() and (kept / "run.json").exists()
+    assert (kept / "case.toml").read_text() == case.to_toml()

@@ -51,3 +51,13 @@ def test_variant_sets_mark_one_default_and_flume_one_reference():
         assert sum(v.default for v in variants) == 1
     assert sum(v.reference for v in flume_variants(False)) == 1
     assert len({v.label for v in film_variants(False)}) == len(film_variants(False))
+
+
+def test_the_as_shipped_flume_variants_carry_the_shipped_numerics():
+    from cases import load_case
+    from comparison.studies.tradeoff import SHIPPED_FLUME_CHANGES
+
+    shipped = load_case("mud_flume").sph
+    for key, value in SHIPPED_FLUME_CHANGES:
+        field = key.removesuffix("_m_s")
+        assert getattr(shipped, field) == value, key

@@ -20,6 +20,14 @@ def test_too_coarse_film_is_refused_before_any_work(tmp_path):
     assert not (tmp_path / "r").exists()
 
 
+def test_negative_impact_sound_speed_is_refused_before_any_work(tmp_path):
+    out = flume("run", "mud_flume", "--impact-sound-speed", "-5", "--out", str(tmp_path / "r"),
+                cwd=tmp_path)
+    assert out.returncode == 2
+    assert "sph.impact_sound_speed_m_s" in out.stderr and "-5" in out.stderr
+    assert not (tmp_path / "r").exists()
+
+
 def test_validate_film_json(tmp_path):
     out = flume("validate", "film", "--layers", "6", "--allow-coarse", "--end-time", "0.3",
                 "--quiet", "--json", "--out", str(tmp_path / "r"), cwd=tmp_path)

@@ -150,6 +150,47 @@ def test_shifting_keys_are_range_checked():
         case.with_sph(particle_shifting="lind")
     with pytest.raises(CaseError, match="sph.particle_shifting_coefficient"):
         case.with_sph(particle_shifting_coefficient=-1.0)
+    with pytest.raises(CaseError, match="sph.particle_shifting_period_steps"):
+        case.with_sph(particle_shifting_period=0)
     # the film and mud-flume cases keep the core without shifting
     for name in ("film_hb", "film_newtonian", "mud_flume"):
         assert load_case(name).sph.particle_shifting == "off", name
+
+
+def _shift_of_last_step(model, x_before, z_before):
+    """|shift| [m] of each fluid particle in the step just taken: the move minus the
+    predictor-corrector's own, (u_old + u*) dt / 2 with u* = u_old + a_old dt."""
+    pa, f, dt = model.pa, model.pa.fluid_idx, model.last_step_s
+    move_x = x_before + (pa.u_old[f] + 0.5 * pa.ax_old[f] * dt) * dt
+    move_z = z_before + (pa.w_old[f] + 0.5 * pa.az_old[f] * dt) * dt
+    period = model.prm.period  # a particle that left the periodic box re-entered
+    dx = pa.x[f] - move_x
+    dx -= period * np.round(dx / period) if period > 0 else 0.0
+    return np.hypot(dx, pa.z[f] - move_z)
+
+
+@pytest.mark.verification
+@pytest.mark.parametrize("period", [1, 10])
+def test_shifting_period_shifts_at_multiples_of_its_nominal_acoustic_steps(period):
+    from comparison.validation.film import film_case
+    from sph.defaults import NOMINAL_TIME_STEP_FACTOR
+    from sph.model import Model
+
+    case = film_case("hb", 6).with_sph(particle_shifting="fickian",
+                                        particle_shifting_period=period)
+    model = Model.from_case(case)
+    interval = period * NOMINAL_TIME_STEP_FACTOR * model.prm.h / model.prm.c
+    assert model.prm.shifting_interval == (0.0 if period == 1 else pytest.approx(interval))
+    model.advance_to(0.05)  # flowing: the shift scales with |u|
+    shifted, crossed = [], []
+    for _ in range(60):
+        f = model.pa.fluid_idx
+        before = (model.pa.x[f].copy(), model.pa.z[f].copy(), model.time_s)
+        model.step()
+        model.last_step_s = model.time_s - before[2]
+        # far above the round-off of the move (1e-16 m), far below a shift (1e-9 m and up)
+        shifted.append(_shift_of_last_step(model, before[0], before[1]).max() > 1e-12)
+        crossed.append(period == 1 or np.floor(model.time_s / interval) >
+                       np.floor(before[2] / interval))
+    assert shifted == crossed
+    assert sum(shifted) == (60 if period == 1 else pytest.approx(60 / period, abs=2))
