@@ -31,25 +31,6 @@ particle_spacing_m = 0.00125
 end_time_s = 1.0
 """
 
-TANK_CASE = """
-name = "tank"
-[material]
-kind = "fluid"
-density_kg_m3 = 1000.0
-consistency_pa_sn = 0.001
-[scene]
-kind = "tank"
-width_m = {width!r}
-height_m = 0.2
-column_width_m = {column_width!r}
-column_height_m = 0.1
-slope_deg = 0.0
-[sph]
-particle_spacing_m = 0.005
-[run]
-end_time_s = 0.5
-"""
-
 FLUME_SCENE = dict(slope_deg=24.0, reservoir_length=0.1, reservoir_depth=0.07,
                    reservoir_wall_height=0.1, gate_opening=0.035, gate_wall_thickness=0.005,
                    obstacle_position=1.7, obstacle_thickness=0.005)
@@ -260,10 +241,10 @@ def test_flume_other_cross_checks():
         Flume(**{**FLUME_SCENE, "gate_opening": 0.1})  # no wall above the opening
 
 
-def test_tank_column_wider_than_the_tank_is_refused():
-    loads_case(TANK_CASE.format(width=0.3, column_width=0.3))  # as wide: fine
+def test_tank_column_wider_than_the_tank_is_refused(tank_case):
+    tank_case(0.1, 0.005, width=0.3, column_width=0.3, height=0.2)  # as wide: fine
     with pytest.raises(CaseError) as info:
-        loads_case(TANK_CASE.format(width=0.3, column_width=0.31))
+        tank_case(0.1, 0.005, width=0.3, column_width=0.31, height=0.2)
     message = str(info.value)
     assert message.startswith("scene.column_width_m = 0.31") and "scene.width_m = 0.3" in message
     with pytest.raises(CaseError, match="column_height_m"):
