@@ -198,19 +198,20 @@ class ImpactSoundSpeed:
         return {"sound_speed_m_s": model.prm.c}
 
     def apply(self, model):
-        done = [e["event"] for e in self.events]
+        done = {e["event"] for e in self.events}
+        if "arrival" in done:
+            if "down" not in done and \
+                    model.time_s >= self.events[-1]["time_s"] + self.hold_s - 1e-12:
+                return self._event(model, "down", None, self.base)
+            return {}
+        # one front per check: the switch up moves no particle
+        front = self.front.position(model.view())
         if "up" not in done:
-            front = self.front.position(model.view())
-            if front >= self.x_switch:
-                self._event(model, "up", front, self.impact)
-                done.append("up")
-        if "up" in done and "arrival" not in done:
-            front = self.front.position(model.view())
-            if front >= self.x_face - self.spacing:
-                return self._event(model, "arrival", front)
-        elif "arrival" in done and "down" not in done and \
-                model.time_s >= self.events[-1]["time_s"] + self.hold_s - 1e-12:
-            return self._event(model, "down", None, self.base)
+            if not front >= self.x_switch:
+                return {}
+            self._event(model, "up", front, self.impact)
+        if front >= self.x_face - self.spacing:
+            return self._event(model, "arrival", front)
         return {}
 
 
