@@ -26,7 +26,8 @@ class SphNumerics:
     (sph.shifting: each step the fluid particles move down the concentration
     gradient by A h |u| dt grad C, tangentially at a free surface) or
     "fickian-taylor" (the same, and the density corrected to the new position),
-    and its coefficient A [-] (particle_shifting_coefficient); realization_seed: None
+    and its coefficient A [-] (particle_shifting_coefficient); tensile_correction
+    epsilon [-] of the artificial stress at negative pressure; realization_seed: None
     for the lattice as built, or an integer: every fluid particle starts moved by a
     seeded uniform offset of at most sph.model.REALIZATION_OFFSET_SPACINGS (1e-6) delta,
     at t = 0 or at the state a run starts from. Runs differing only in the seed are
@@ -82,6 +83,11 @@ class SphNumerics:
     # about 1/N of the cost (two neighbour passes, which doubled the 1.25 mm flume step)
     particle_shifting_period: int = quantity("particle_shifting_period_steps", "count", low=1,
                                              high=10000, default=1)
+    # Monaghan (2000)'s artificial stress epsilon [-] (0: none): a pair at negative
+    # pressure is pushed apart by epsilon |P| / rho^2 (W(r) / W(delta))^4 on top of its
+    # pressure term, so particles in tension do not clump (sph.interactions)
+    tensile_correction: float = quantity("tensile_correction", "", low=0.0, high=1.0,
+                                         default=0.0)
     realization_seed: int | None = quantity("realization_seed", "count", low=0, high=2**31 - 1,
                                             optional=True)
     # the speed of sound of an obstacle run's impact (None: one c throughout): the run

@@ -107,7 +107,8 @@ def time_phases(model, repeats=20):
                                 prm.gz, prm.density_diffusion, prm.artificial_viscosity, pair,
                                 pa.tau_xx, pa.tau_zz, pa.tau_xz, pa.viscosity,
                                 prm.viscous_laplacian, prm.repulsion_radius,
-                                prm.repulsion_strength, pa.ax, pa.az, pa.drho)
+                                prm.repulsion_strength, prm.tensile_correction,
+                                prm.tensile_reference_kernel, pa.ax, pa.az, pa.drho)
 
     counters = model.counters.copy()
 

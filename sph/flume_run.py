@@ -166,8 +166,9 @@ class ImpactSoundSpeed:
     (base_filter_interval_s). Counting the hold from the arrival keeps the impact inside
     the window at every slope (the front takes 12 ms over the last 0.03 m at 12 deg, and
     longer on low slopes). Each switch keeps every particle's pressure
-    (Model.set_sound_speed). The events (up, arrival, down: time_s, sound_speed_m_s,
-    front_m) are written to path (atomic JSON); a resumed run reads them back
+    (Model.set_sound_speed), but for those the new c cannot carry (clipped_particles).
+    The events (up, arrival, down: time_s, sound_speed_m_s, front_m, clipped_particles)
+    are written to path (atomic JSON); a resumed run reads them back
     (rewind_to)."""
 
     def __init__(self, path, x_switch, x_face, impact_c, base_c, hold_s,
@@ -190,10 +191,10 @@ class ImpactSoundSpeed:
                            if e["time_s"] <= time_s + 1e-12]
 
     def _event(self, model, name, front, speed_and_filter=None):
-        if speed_and_filter is not None:
-            model.set_sound_speed(*speed_and_filter)
+        clipped = 0 if speed_and_filter is None else model.set_sound_speed(*speed_and_filter)
         self.events.append({"event": name, "time_s": model.time_s,
-                            "sound_speed_m_s": model.prm.c, "front_m": front})
+                            "sound_speed_m_s": model.prm.c, "front_m": front,
+                            "clipped_particles": clipped})
         atomic_write_json(self.path, self.events)
         return {"sound_speed_m_s": model.prm.c}
 

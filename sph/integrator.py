@@ -36,7 +36,7 @@ Parameters = collections.namedtuple("Parameters", [
     "filter_period", "filter_kind", "list_radius", "box_x_min", "box_z_min", "box_x_max",
     "box_z_max", "dt_min", "viscous_laplacian", "repulsion_radius", "repulsion_strength",
     "particle_spacing", "shifting", "shifting_coefficient", "filter_interval",
-    "shifting_interval"])
+    "shifting_interval", "tensile_correction", "tensile_reference_kernel"])
 
 FILTER_NONE, FILTER_SHEPARD, FILTER_MEAN = 0, 1, 2
 
@@ -67,6 +67,7 @@ def evaluate_rates(pa, prm, nbr_start, nbr, pair_factor):
                             prm.gz, prm.density_diffusion, prm.artificial_viscosity,
                             pair_factor, pa.tau_xx, pa.tau_zz, pa.tau_xz, pa.viscosity,
                             prm.viscous_laplacian, prm.repulsion_radius, prm.repulsion_strength,
+                            prm.tensile_correction, prm.tensile_reference_kernel,
                             pa.ax, pa.az, pa.drho)
 
 

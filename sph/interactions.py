@@ -201,7 +201,8 @@ def extrapolate_boundary_stress(x, z, kind, nbr_start, nbr, boundary_idx, h, per
 def momentum_and_continuity(x, z, u, w, rho, p, mass, kind, nbr_start, nbr, fluid_idx, h,
                             period, rho0, c, gx, gz, density_diffusion, artificial_viscosity,
                             pair_factor, tau_xx, tau_zz, tau_xz, viscosity, viscous_laplacian,
-                            repulsion_radius, repulsion_strength, ax, az, drho):
+                            repulsion_radius, repulsion_strength, tensile_correction,
+                            tensile_reference_kernel, ax, az, drho):
     """Accelerations [m/s^2] and density rates [kg/m3/s] of the fluid particles.
 
     du_i/dt = sum_j m_j [-(P_i/rho_i^2 + P_j/rho_j^2) grad_i W + (tau_i/rho_i^2 +
@@ -227,6 +228,15 @@ def momentum_and_continuity(x, z, u, w, rho, p, mass, kind, nbr_start, nbr, flui
     (r0/r)^4] (x_i - x_j) / r^2 with D = repulsion_strength [m^2/s^2]. Thin fast
     flows at a few particles per depth otherwise sink through the bed (pressures
     there are too small to hold a particle that noise drives towards the wall).
+
+    Tensile correction (Monaghan 2000's artificial stress, the fluid form): a particle
+    at negative pressure gets R_i = epsilon |P_i| / rho_i^2 (0 at P_i >= 0; walls never
+    pull, so theirs is 0), and each pair's pressure term gains (R_i + R_j) f^4 with
+    f = W(r) / W(delta), delta the particle spacing (tensile_reference_kernel = W(delta)).
+    The term is repulsive and grows fast once two particles come closer than delta,
+    which stops particles at negative pressure from clumping into pairs: a thin bed
+    layer at 1.25 mm did that and blew the run up. It is zero wherever no pressure
+    is negative, so a flow in compression moves exactly as without it.
     """
     diffusion = 2.0 * density_diffusion * h * c
     c2 = c * c
@@ -239,6 +249,7 @@ def momentum_and_continuity(x, z, u, w, rho, p, mass, kind, nbr_start, nbr, flui
         rhoi = rho[i]
         inv_rho2_i = 1.0 / (rhoi * rhoi)
         pi_term = p[i] * inv_rho2_i
+        stress_i = -tensile_correction * pi_term if pi_term < 0.0 else 0.0
         txx_i = tau_xx[i] * inv_rho2_i
         tzz_i = tau_zz[i] * inv_rho2_i
         txz_i = tau_xz[i] * inv_rho2_i
@@ -257,7 +268,13 @@ def momentum_and_continuity(x, z, u, w, rho, p, mass, kind, nbr_start, nbr, flui
             rhoj = rho[j]
             inv_rho2_j = 1.0 / (rhoj * rhoj)
             mj = mass[j]
-            pij = pi_term + p[j] * inv_rho2_j
+            pj_term = p[j] * inv_rho2_j
+            pij = pi_term + pj_term
+            stress_ij = stress_i - tensile_correction * pj_term if pj_term < 0.0 else stress_i
+            if stress_ij > 0.0:
+                ratio = kernel_value(math.sqrt(dx * dx + dz * dz), h) / tensile_reference_kernel
+                ratio2 = ratio * ratio
+                pij += stress_ij * ratio2 * ratio2
             sxx = txx_i + tau_xx[j] * inv_rho2_j
             szz = tzz_i + tau_zz[j] * inv_rho2_j
             sxz = txz_i + tau_xz[j] * inv_rho2_j

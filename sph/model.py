@@ -20,7 +20,7 @@ from .integrator import (COUNTER_NAMES, FILTER_MEAN, FILTER_NONE, FILTER_SHEPARD
                          STATUS_OK, Parameters, Particles, advance, evaluate_rates, next_time_step,
                          rebuild_list)
 from .interactions import BOUNDARY, FLUID, LIMIT_NAMES
-from .kernel import KERNEL_SUPPORT
+from .kernel import KERNEL_SUPPORT, kernel_value
 from .neighbours import spatial_order
 from .particles import boundary_rows, build_particles
 from .shifting import SHIFTING_KINDS
@@ -32,6 +32,9 @@ SERIAL_BELOW_PARTICLES = 5000
 # offset of a realization's start positions (SphNumerics.realization_seed), in spacings:
 # a round-off-sized difference (1e-6 delta, far above double precision's 1e-16 relative)
 REALIZATION_OFFSET_SPACINGS = 1e-6
+# the largest |rho - rho0| / rho0 a change of the speed of sound leaves a particle (10 x
+# the ~1 % a derived c is chosen for); pressures beyond it are clipped to it
+SWITCH_DENSITY_DEVIATION_LIMIT = 0.1
 
 
 @contextmanager
@@ -165,7 +168,9 @@ class Model:
             particle_spacing=spacing, shifting=SHIFTING_KINDS[num.particle_shifting],
             shifting_coefficient=num.particle_shifting_coefficient,
             shifting_interval=0.0 if num.particle_shifting_period == 1 else
-            num.particle_shifting_period * defaults.NOMINAL_TIME_STEP_FACTOR * acoustic)
+            num.particle_shifting_period * defaults.NOMINAL_TIME_STEP_FACTOR * acoustic,
+            tensile_correction=num.tensile_correction,
+            tensile_reference_kernel=kernel_value(spacing, h))
         report = NumericsReport(c, eta_max, filter_interval, h, spacing, int(pa.fluid_idx.size),
                                 int(pa.boundary_idx.size))
         model = cls(pa, params, report, ids=np.arange(n))
@@ -194,25 +199,30 @@ class Model:
     def set_sound_speed(self, sound_speed, filter_interval=None):
         """Switch the speed of sound to `sound_speed` [m/s] mid-run, keeping every fluid
         particle's pressure: rho - rho0 = p / c^2 is rescaled by (c_old / c_new)^2 (a
-        density field left as it is would jump its pressures by that factor). The wall
-        repulsion (a fraction of c^2) and the time-step floor (a fraction of h / c) follow
-        c; filter_interval [s]: the density filter's new interval (None: kept). The rates
+        density field left as it is would jump its pressures by that factor), within
+        SWITCH_DENSITY_DEVIATION_LIMIT x rho0 (rescale_to_sound_speed); returns how many
+        particles were clipped to it. The time-step floor (a fraction of h / c) follows c; the wall repulsion keeps the
+        strength of the case's c: it holds up particles that have sunk into a wall against
+        forces of the flow, which the switch does not change, and at the impact's c^2 it
+        fired the sunk bed row of the 1.25 mm flume into the flow (README, the mud flume).
+        filter_interval [s]: the density filter's new interval (None: kept). The rates
         and the next time step are re-evaluated at the new c."""
         old = self.prm.c
         if sound_speed == old and filter_interval in (None, self.prm.filter_interval):
-            return
-        rescale_to_sound_speed(self.pa.rho, self.pa.fluid_idx, self.prm.rho0, old, sound_speed)
+            return 0
+        clipped = rescale_to_sound_speed(self.pa.rho, self.pa.fluid_idx, self.prm.rho0, old,
+                                         sound_speed)
         self.replace_sound_speed(sound_speed, filter_interval)
         evaluate_rates(self.pa, self.prm, self.nbr_start, self.nbr, self.pair_factor)
         self.dt = next_time_step(self.pa, self.prm, np.zeros(len(COUNTER_NAMES), dtype=np.int64))
+        return clipped
 
     def replace_sound_speed(self, sound_speed, filter_interval=None):
         """The parameters of set_sound_speed alone (the densities, rates and time step
         left as they are: a checkpoint written at that speed of sound carries them)."""
         ratio = sound_speed / self.prm.c
         self.prm = self.prm._replace(
-            c=float(sound_speed), repulsion_strength=self.prm.repulsion_strength * ratio**2,
-            dt_min=self.prm.dt_min / ratio,
+            c=float(sound_speed), dt_min=self.prm.dt_min / ratio,
             filter_interval=self.prm.filter_interval if filter_interval is None
             else float(filter_interval))
 
@@ -370,10 +380,20 @@ class Model:
 
 def rescale_to_sound_speed(rho, fluid_idx, rho0, old_sound_speed, new_sound_speed):
     """In place: the fluid densities [kg/m3] that give, at new_sound_speed [m/s], the
-    pressures they gave at old_sound_speed (P = c^2 (rho - rho0))."""
+    pressures they gave at old_sound_speed (P = c^2 (rho - rho0)), each within
+    SWITCH_DENSITY_DEVIATION_LIMIT x rho0 of rho0; returns how many were clipped there.
+
+    A pressure that a lower c cannot carry as a weakly compressible density is clipped:
+    the 1.25 mm flume's switch back from 150 to 30.2 m/s met a particle in tension at
+    -891 kPa in the overflow behind the wall, which at 30.2 m/s is a density of 23
+    kg/m3, and the run collapsed within 13 microseconds (README, the mud flume)."""
     if old_sound_speed == new_sound_speed:
-        return
-    rho[fluid_idx] = rho0 + (rho[fluid_idx] - rho0) * (old_sound_speed / new_sound_speed) ** 2
+        return 0
+    limit = SWITCH_DENSITY_DEVIATION_LIMIT * rho0
+    deviation = (rho[fluid_idx] - rho0) * (old_sound_speed / new_sound_speed) ** 2
+    clipped = int(np.count_nonzero(np.abs(deviation) > limit))
+    rho[fluid_idx] = rho0 + np.clip(deviation, -limit, limit)
+    return clipped
 
 
 @dataclass(frozen=True)

@@ -76,10 +76,11 @@ def flume_case(changes):
     spacing = changes["spacing_m"]
     campaign = convergence_campaign("mud_flume", [12.0], [spacing], [4],
                                     {(spacing, 12.0): FLUME_OBSTACLE_HEIGHT_M}, QUICK_OVERRIDES)
-    # one c throughout and unshifted unless the variant says otherwise (the points are
-    # cached by their changes, not by the shipped case)
+    # one c throughout, unshifted and uncorrected unless the variant says otherwise (the
+    # points are cached by their changes, not by the shipped case)
     case = campaign.cases[0].case.with_sph(
         impact_sound_speed=changes.get("impact_sound_speed_m_s"),
+        tensile_correction=changes.get("tensile_correction", 0.0),
         particle_shifting=changes.get("particle_shifting", "off"),
         particle_shifting_period=changes.get("particle_shifting_period", 1))
     return _numerics(case, changes)

@@ -57,7 +57,14 @@ def test_the_as_shipped_flume_variants_carry_the_shipped_numerics():
     from cases import load_case
     from comparison.studies.tradeoff import SHIPPED_FLUME_CHANGES
 
+    from cases.numerics import SphNumerics
+
     shipped = load_case("mud_flume").sph
-    for key, value in SHIPPED_FLUME_CHANGES:
-        field = key.removesuffix("_m_s")
-        assert getattr(shipped, field) == value, key
+    changes = {key.removesuffix("_m_s"): value for key, value in SHIPPED_FLUME_CHANGES}
+    for field, value in changes.items():
+        assert getattr(shipped, field) == value, field
+    # and nothing else of the shipped numerics departs from the schema's defaults (the
+    # variants set the spacing themselves)
+    default = SphNumerics(particle_spacing=shipped.particle_spacing)
+    departs = {f for f in vars(shipped) if getattr(shipped, f) != getattr(default, f)}
+    assert departs == set(changes)

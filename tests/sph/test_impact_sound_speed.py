@@ -35,6 +35,22 @@ def test_rescaled_densities_give_the_same_pressures():
     assert rho[4] == rho0 + 3.0
 
 
+def test_a_pressure_the_new_c_cannot_carry_is_clipped():
+    """Down from 150 to 30 m/s, a particle at -900 kPa (4 % at 150 m/s) would get a
+    density of 0; it is clipped to SWITCH_DENSITY_DEVIATION_LIMIT x rho0 either side,
+    the others keep their pressures."""
+    from sph.model import SWITCH_DENSITY_DEVIATION_LIMIT
+
+    rho0 = 1000.0
+    pressures = np.array([-900e3, 5e3, -3e3, 950e3])  # [Pa] at 150 m/s
+    rho = rho0 + pressures / 150.0**2
+    clipped = rescale_to_sound_speed(rho, np.arange(4), rho0, 150.0, 30.0)
+    assert clipped == 2
+    limit = SWITCH_DENSITY_DEVIATION_LIMIT * rho0
+    np.testing.assert_allclose(rho - rho0, [-limit, 5e3 / 900.0, -3e3 / 900.0, limit],
+                               rtol=1e-12)
+
+
 def test_switching_c_keeps_a_fluid_at_rest_hydrostatic(tank_case):
     height = 0.1
     model = Model.from_case(tank_case(height, SPACING))
@@ -42,8 +58,11 @@ def test_switching_c_keeps_a_fluid_at_rest_hydrostatic(tank_case):
     fluid = model.pa.fluid_idx
     # the pressures of the state's densities (pa.p is of the step's mid-point)
     pressure = model.prm.c**2 * (model.pa.rho[fluid] - model.prm.rho0)
-    dt = model.dt
+    dt, repulsion, floor = model.dt, model.prm.repulsion_strength, model.prm.dt_min
     model.set_sound_speed(5.0 * model.prm.c)
+    # the time-step floor follows c; the wall repulsion keeps the case's strength
+    assert model.prm.dt_min == pytest.approx(floor / 5.0, rel=1e-12)
+    assert model.prm.repulsion_strength == repulsion
     # the equation of state at the new c gives the pressures of the old one
     np.testing.assert_allclose(model.pa.p[fluid], pressure, rtol=0, atol=1e-6 * 1000.0 * GRAVITY
                                * height)

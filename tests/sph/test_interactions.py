@@ -80,7 +80,8 @@ def call_continuity(model, gx=0.0, gz=0.0, density_diffusion=None):
                             model.nbr_start, model.nbr, pa.fluid_idx, prm.h, prm.period,
                             prm.rho0, prm.c, gx, gz, dd, 0.0, model.pair_factor, pa.tau_xx,
                             pa.tau_zz, pa.tau_xz, pa.viscosity, prm.viscous_laplacian,
-                            prm.repulsion_radius, prm.repulsion_strength, pa.ax, pa.az, pa.drho)
+                            prm.repulsion_radius, prm.repulsion_strength, prm.tensile_correction,
+                            prm.tensile_reference_kernel, pa.ax, pa.az, pa.drho)
     return pa.drho[pa.fluid_idx].copy()
 
 
