@@ -264,6 +264,13 @@ def run_flume(case, out_dir, allow_coarse=False, sensor_thicknesses=None, progre
         operations.append(InflowBuffer(scene.inflow_buffer(), spacing, scene.inflow_discharge,
                                        model.prm.rho0, model.prm.c, model.prm.gz))
     if save_state_at_front_m is not None:
+        if not (resume and (results.path / "checkpoint.npz").exists()):
+            # a fresh run saves its own state: one left in the folder by an earlier run
+            # (another definition or code) would stand in for it (it did: the tradeoff
+            # study's restarted points began from the state of the numerics before)
+            for stale in (results.path / STATE_AT_FRONT,
+                          results.path / (STATE_AT_FRONT + ".json")):
+                stale.unlink(missing_ok=True)
         operations.append(SaveStateAtFront(results.path / STATE_AT_FRONT, save_state_at_front_m,
                                            spacing, case.run.sample_interval))
     impact = impact_sound_speed(case, model, results.path)

@@ -44,6 +44,18 @@ def runs(tmp_path_factory):
     return root
 
 
+def test_a_fresh_run_replaces_a_state_left_in_its_folder(tmp_path):
+    folder = tmp_path / "free"
+    folder.mkdir()
+    (folder / STATE_AT_FRONT).write_bytes(b"an earlier run's state")
+    (folder / (STATE_AT_FRONT + ".json")).write_text(json.dumps({"time_s": 99.0}))
+    records = run_flume(tiny_case(end_time=0.15), folder, progress=False,
+                        save_state_at_front_m=0.65)
+    facts = json.loads((folder / (STATE_AT_FRONT + ".json")).read_text())
+    assert records.saved_state is not None
+    assert facts["time_s"] < 0.15 and facts["front_m"] >= 0.65
+
+
 def test_state_is_saved_when_the_front_first_reaches_x(runs):
     facts = json.loads((runs / "free" / (STATE_AT_FRONT + ".json")).read_text())
     front = pd.read_csv(runs / "free" / "sensors" / "front.csv")
