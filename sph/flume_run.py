@@ -263,8 +263,9 @@ def run_flume(case, out_dir, allow_coarse=False, sensor_thicknesses=None, progre
     elif scene.reservoir_mode == "inflow":
         operations.append(InflowBuffer(scene.inflow_buffer(), spacing, scene.inflow_discharge,
                                        model.prm.rho0, model.prm.c, model.prm.gz))
+    resuming = resume and (results.path / "checkpoint.npz").exists()
     if save_state_at_front_m is not None:
-        if not (resume and (results.path / "checkpoint.npz").exists()):
+        if not resuming:
             # a fresh run saves its own state: one left in the folder by an earlier run
             # (another definition or code) would stand in for it (it did: the tradeoff
             # study's restarted points began from the state of the numerics before)
@@ -296,7 +297,7 @@ def run_flume(case, out_dir, allow_coarse=False, sensor_thicknesses=None, progre
             results.series["probe"], column="thickness_m",
             threshold=ARRIVAL_THICKNESS_SPACINGS * spacing, what="quasi-steady flow thickness")
     started_from = None
-    if resume and (results.path / "checkpoint.npz").exists():
+    if resuming:
         simulation.resume_from(results.path / "checkpoint.npz")
         if impact is not None:
             impact.rewind_to(model.time_s)
