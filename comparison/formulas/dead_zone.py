@@ -184,3 +184,26 @@ def dead_zone_variants(earth_pressure_coefficient, bed_friction=0.0, yield_stres
         name = f"{weight_name} k_w={weight:.4g} mu={friction:.3g} tau_bed={bed_yield:.3g}Pa"
         variants.append(DeadZoneVariant(name, weight, friction, bed_yield))
     return tuple(variants)
+
+
+def regularisation_creep_speed(density, layer_depth, slope_rad, viscosity_max, gravity=GRAVITY):
+    """Surface speed [m/s] of a layer of depth layer_depth [m] sheared at the viscosity
+    ceiling viscosity_max [Pa s] on slope_rad [rad]: rho g sin(theta) D^2 / (2 eta_max),
+    the Newtonian film's surface speed. An unyielded region of a regularised yield-stress
+    fluid creeps no faster than this, so a dead zone moving at about this speed is at rest
+    up to the regularisation. density [kg/m^3]."""
+    return _as_float_or_array(density * gravity * np.sin(slope_rad) * np.asarray(layer_depth) ** 2
+                              / (2.0 * viscosity_max))
+
+
+def in_dead_zone_wedge(x, z, wall_x, obstacle_height, dead_zone_length):
+    """Mask of points (x, z) [m] (flume axes: x along the bed, z normal to it) inside the
+    dead zone's triangle: upstream of the wall face wall_x over dead_zone_length [m], under
+    the line from the bed at wall_x - dead_zone_length to the wall's crest (height
+    obstacle_height [m])."""
+    x, z = np.asarray(x, dtype=float), np.asarray(z, dtype=float)
+    if not dead_zone_length > 0:
+        return np.zeros(x.shape, dtype=bool)
+    start = wall_x - dead_zone_length
+    ceiling = obstacle_height * (x - start) / dead_zone_length
+    return (x >= start) & (x < wall_x) & (z >= 0.0) & (z <= ceiling)

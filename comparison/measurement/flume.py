@@ -17,6 +17,9 @@ Conventions, stated once:
 - dead-zone length: distance upstream of the wall face over which the
   time-averaged thickness with the obstacle exceeds the undisturbed one by more
   than one particle spacing (grain diameter);
+- dead zone at rest: the speeds of the last snapshot's particles inside the dead-zone
+  wedge against u (measurement.dead_zone_rest), with the regularisation's creep speed
+  beside them for the mud;
 - regime: "jet" when the impact peak stands above the plateau on the global sensor
   once filtered over the wall's filling time H / u (at least REGIME_WINDOW_S, 20 ms;
   measurement.signals.regime_window), else "dead-zone": a weakly compressible impact
@@ -36,6 +39,7 @@ from cases.flume_sensors import FACE_SENSOR, wall_sensor_name
 from cases.run_record import read_run_record
 
 from comparison.formulas import froude_number, reynolds_mud
+from comparison.measurement.dead_zone_rest import dead_zone_rest
 from comparison.measurement.granular import granular_summary
 from comparison.measurement.signals import (IMPACT_THRESHOLD_PA, LOWPASS_WINDOW_S,
                                             PEAK_WINDOW_S, pressure_signals, regime_of,
@@ -221,6 +225,10 @@ def summarize_flume(folder, undisturbed=None, undisturbed_folder=None):
         summary.update(_wall_measurements(folder, case, run, spacing, u))
         if undisturbed_folder is not None:
             summary.update(_dead_zone(folder, undisturbed_folder, scene, spacing))
+            summary.update(dead_zone_rest(
+                folder, scene.obstacle_position, scene.obstacle_height,
+                summary.get("dead_zone_length_m", float("nan")), u, scene.slope_deg,
+                getattr(material, "density", None), run.get("viscosity_max_pa_s")))
     for key in ("particles", "steps", "wall_time_s", "particle_steps_per_s", "diagnostics",
                 "stop_rule", "reservoir_mode"):
         if run.get(key) is not None:

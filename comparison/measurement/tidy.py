@@ -36,7 +36,9 @@ SUMMARY_COLUMNS = (
     "froude_front", "froude_depth_averaged", "reynolds", "obstacle_height_m",
     "obstacle_to_flow_ratio", "p_peak_pa", "p_peak_time_s", "p_plateau_pa", "impact_time_s",
     "max_force_per_width_n_m", "centre_of_pressure_m", "max_overturning_moment_n",
-    "impact_impulse_n_s_m", "dead_zone_length_m", "dead_zone_angle_deg", "regime",
+    "impact_impulse_n_s_m", "dead_zone_length_m", "dead_zone_angle_deg",
+    "dead_zone_speed_ratio", "dead_zone_at_rest_fraction", "dead_zone_creep_speed_m_s",
+    "regime",
     "p_peak_regime_filter_pa", "regime_window_s",
     "flow_criterion", "volume_fraction", "inertial_number", "effective_friction",
     "particles", "steps", "particle_steps_per_s")

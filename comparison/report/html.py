@@ -182,6 +182,30 @@ def field_table(ensembles, field_depth_m, field_density_kg_m3):
     return _html_table("field-scale", header, rows)
 
 
+def dead_zone_rest_table(table):
+    """HTML table of the dead zone's motion per finished obstacle case (mean speed in the
+    wedge over u, share of its particles below 0.1 u, the mud's creep speed over u)."""
+    needed = ("dead_zone_speed_ratio", "depth_averaged_velocity_m_s")
+    if any(c not in table for c in needed):
+        return '<p id="dead-zone-rest">No case recorded the dead zone\'s speeds.</p>'
+    rows = []
+    for _, row in table.iterrows():
+        ratio = pd.to_numeric(row.get("dead_zone_speed_ratio"), errors="coerce")
+        if not np.isfinite(ratio):
+            continue
+        u = float(row["depth_averaged_velocity_m_s"])
+        creep = pd.to_numeric(row.get("dead_zone_creep_speed_m_s", np.nan), errors="coerce")
+        length = pd.to_numeric(row.get("dead_zone_length_m", np.nan), errors="coerce")
+        rows.append((row["case_id"], length * 1e3, ratio,
+                     row.get("dead_zone_at_rest_fraction", np.nan),
+                     creep / u if np.isfinite(creep) and u > 0 else np.nan))
+    if not rows:
+        return '<p id="dead-zone-rest">No case has a dead zone with particles in it.</p>'
+    header = ("case", "L_DZ [mm]", "mean speed in the wedge / u [-]",
+              "share below 0.1 u [-]", "creep speed of the regularisation / u [-]")
+    return _html_table("dead-zone-rest", header, rows)
+
+
 def failed_table(table, folder):
     """HTML table of the failed cases and their error (or a line saying there are none),
     and a line naming the cases not run yet."""
@@ -273,6 +297,12 @@ def build_report(folder, out=None, field_depth_m=DEFAULT_FIELD_DEPTH_M,
             "<ul>" + "".join(f"<li>{html.escape(m)}</li>" for m in missing) + "</ul>"
             if missing else "<p>None.</p>",
             "<h2>Figures</h2>", *(section for _, section in sections),
+            "<h2>Is the dead zone at rest?</h2>",
+            "<p>Particles of the last obstacle-run snapshot inside the dead-zone wedge (the "
+            "triangle from the bed at L_DZ upstream to the wall's crest). A mud dead zone "
+            "moving near the regularisation's creep speed rho g sin(theta) H^2 / (2 "
+            "eta_max) is at rest up to the regularisation; faster, it flows.</p>",
+            dead_zone_rest_table(table),
             "<h2>Fitted parameters</h2>",
             f"<p>{html.escape(fits['selection'])}; minimum points per fit: "
             f"{html.escape(json.dumps(fits['min_points']))}.</p>", fit_table(fits),

@@ -188,3 +188,18 @@ def test_study_sections_are_appended_in_folder_order(tmp_path):
     assert page.index('id="study-stability"') < page.index('id="study-tradeoff"')
     # without a studies folder the report has no such section
     assert "Numerical studies" not in build_report(folder).read_text()
+
+
+def test_dead_zone_rest_table_shows_the_tables_speed_ratios(tmp_path):
+    folder = tmp_path / "campaign"
+    shutil.copytree(RECORDED, folder)
+    table = pd.read_csv(folder / "table.csv")
+    table["dead_zone_speed_ratio"] = [0.25 + 0.5 * k for k in range(len(table))]
+    table["dead_zone_at_rest_fraction"] = 0.5
+    table["dead_zone_creep_speed_m_s"] = np.nan
+    table.to_csv(folder / "table.csv", index=False)
+    page = build_report(folder).read_text()
+    rows = _table_rows(page, "dead-zone-rest")
+    assert len(rows) == len(table)
+    for row, ratio in zip(rows, table["dead_zone_speed_ratio"]):
+        assert f"<td>{ratio:.4g}</td>" in row
