@@ -33,7 +33,8 @@ ENSEMBLE_QUANTITIES = (
     "dead_zone_model_p_over_p_g", "dead_zone_model_with_hydrostatic_p_over_p_g",
     "dead_zone_length_over_obstacle_height", "granular_dead_zone_length_m",
     "velocity_profile_coefficient", "earth_pressure_coefficient", "bulk_density_kg_m3",
-    "obstacle_over_flow_thickness", "pair_wall_time_s")
+    "obstacle_over_flow_thickness", "pair_wall_time_s", "friction_angle_min_deg",
+    "dead_zone_speed_ratio", "dead_zone_at_rest_fraction")
 
 # Points needed for each fit: the two-parameter laws need one residual degree of
 # freedom for an uncertainty (3 points); the piecewise-linear law has four parameters

@@ -277,7 +277,9 @@ def fig_dead_zone(data):
     entry = FigureEntry("fig-dead-zone", "Dead zone against Froude number",
                         "dead-zone length over obstacle height and dead-zone angle against Fr",
                         figure, notes=["open squares: granular model L_DZ/H = "
-                                       "1/tan(theta - theta_min) at each grain case"])
+                                       "1/tan(theta - theta_min) at each grain case",
+                                       "dotted: theta_min of the grains' mu(I), the "
+                                       "dead-zone angle that model implies"])
     length, angle = axes[0, 0], axes[0, 1]
     for material in MATERIALS:
         frame = material_ensembles(data, material)
@@ -295,6 +297,13 @@ def fig_dead_zone(data):
             length.plot(froude[keep], model[keep], linestyle="none", marker="s",
                         markerfacecolor="none", color=STYLE[material]["color"], markersize=8,
                         label=f"{material} granular model 1/tan(theta - theta_min)")
+        # the same model in the angle panel: a dead-zone surface at theta_min to the horizontal
+        theta_min = _column(frame, "friction_angle_min_deg_mean")
+        theta_min = theta_min[np.isfinite(theta_min)]
+        if theta_min.size:
+            angle.axhline(float(theta_min.mean()), color=STYLE[material]["color"],
+                          linestyle=":", label=f"{material} theta_min = "
+                                               f"{theta_min.mean():.3g} deg (model)")
     for ax, ylabel in ((length, "L_DZ / H [-]"), (angle, "dead-zone angle [deg]")):
         if ax.has_data():
             ax.set_xlabel(LABELS["froude_depth_averaged"])
