@@ -9,11 +9,11 @@ the regularisation's creep speed (comparison.formulas.dead_zone.regularisation_c
 over the wall's height); that speed is given beside, so that a reader tells creep from flow.
 """
 import math
-from pathlib import Path
 
 import numpy as np
 
 from comparison.formulas.dead_zone import in_dead_zone_wedge, regularisation_creep_speed
+from comparison.measurement.snapshots import snapshots
 
 # a particle slower than this fraction of u counts as at rest (the speed maps' contour)
 AT_REST_SPEED_FRACTION = 0.1
@@ -21,11 +21,8 @@ AT_REST_SPEED_FRACTION = 0.1
 
 def last_snapshot(folder):
     """Path of the run's last .npz snapshot (by its time), or None."""
-    found = []
-    for path in sorted((Path(folder) / "snapshots").glob("particles_*.npz")):
-        with np.load(path) as snapshot:
-            found.append((float(snapshot["time_s"]), path))
-    return max(found)[1] if found else None
+    found = snapshots(folder)
+    return found[-1][1] if found else None
 
 
 def wedge_speeds(snapshot_path, wall_x, obstacle_height, dead_zone_length):

@@ -21,6 +21,7 @@ from cases import CaseError, load_case
 from cases.flume_sensors import wall_sensor_name
 from cases.run_record import RUN_RECORD_FILE, read_run_record
 
+from comparison.measurement.snapshots import snapshots as run_snapshots
 from comparison.measurement.signals import LOWPASS_WINDOW_S, PLATEAU_FRACTION, lowpass
 from comparison.report.figures import MATERIALS, STYLE, FigureEntry, new_figure, say_missing, stamp
 
@@ -195,15 +196,6 @@ def _time_edges(t):
     return np.concatenate([[2 * t[0] - middle[0]], middle, [2 * t[-1] - middle[-1]]])
 
 
-def _snapshots(folder):
-    """[(time [s], path)] of a run's .npz snapshots, in time order."""
-    found = []
-    for path in sorted((folder / "snapshots").glob("particles_*.npz")):
-        with np.load(path) as snapshot:
-            found.append((float(snapshot["time_s"]), path))
-    return sorted(found)
-
-
 def chosen_snapshots(snapshots, peak_time_s):
     """The snapshot nearest the impact peak and the last one (the one before the last
     when they coincide): [(label, time [s], path)], one entry for a single snapshot."""
@@ -251,7 +243,7 @@ def _map_panels(data, material, entry):
         except (OSError, CaseError) as err:
             entry.missing.append(f"{row['case_id']}: no readable case.toml ({err})")
             continue
-        snapshots = _snapshots(folder)
+        snapshots = run_snapshots(folder)
         if not snapshots:
             entry.missing.append(f"{row['case_id']}: no .npz snapshot of the obstacle run")
             panels.append((row, None, None, None, None, scene))
