@@ -1,0 +1,117 @@
+"""What a wall's extrapolated velocity does to the continuity equation, and the free-slip
+walls of the dam break (cases/files/dambreak_zhou1999.toml, scene.wall_slip).
+
+A wall particle carries u_k = -u~ (no-slip: both components of the Shepard-averaged fluid
+velocity u~ reversed) or u~ - 2 (u~.n) n (free-slip: the normal one only), and the
+continuity sum m_k (u_i - u_k) . grad W over the wall rows reads it. In a divergence-free
+stagnation flow against the bed, u = a (x - x_c), w = -a z, the free-slip mirror is the
+flow's own continuation below the bed, so the density rate next to the bed stays small;
+the no-slip reversal of the tangential velocity, which varies along the bed, reads as a
+compression of about 0.2 rho0 a there. That is the flow turning at the foot of the
+dam-break plate: with no-slip walls the fluid there compressed, stood off the plate and
+read 7-8 kPa against the experiment's 3.1 kPa plateau (cases/files/dambreak_zhou1999.toml).
+"""
+import math
+
+import numpy as np
+import pytest
+
+from cases.constants import GRAVITY
+from cases.sensors import WallInterpolationSensor
+from sph.integrator import evaluate_rates
+from sph.model import Model
+
+MARRONE = dict(kernel="wendland-c2", smoothing_ratio=2.0,
+               density_diffusion_form="renormalised", artificial_viscosity_form="marrone",
+               density_filter="none", particle_shifting="off")
+STRAIN_RATE = 10.0  # a [1/s] of the stagnation flow
+
+
+def stagnation_rates(tank_case, slip, numerics):
+    """drho / (rho0 a) [-] of the fluid particles more than 2 h from the side walls and the
+    free surface, split into those within 2 h of the bed and the others, in the stagnation
+    flow u = a (x - x_c), w = -a z at uniform density, diffusion and viscosity off."""
+    width, depth = 0.2, 0.1
+    case = tank_case(depth, 0.005, width=width, column_width=width).with_scene(
+        wall_slip=slip).with_sph(density_diffusion=0.0, artificial_viscosity=0.0, **numerics)
+    model = Model.from_case(case, threads=1)
+    pa, h = model.pa, model.prm.h
+    f = pa.fluid_idx
+    pa.rho[f] = case.material.density
+    pa.u[:] = 0.0
+    pa.w[:] = 0.0
+    pa.u[f] = STRAIN_RATE * (pa.x[f] - 0.5 * width)
+    pa.w[f] = -STRAIN_RATE * pa.z[f]
+    evaluate_rates(pa, model.prm, model.nbr_start, model.nbr, model.pair_factor)
+    x, z = pa.x[f], pa.z[f]
+    inner = (x > 2.0 * h) & (x < width - 2.0 * h) & (z < depth - 2.0 * h)
+    rate = pa.drho[f] / (case.material.density * STRAIN_RATE)
+    return rate[inner & (z < 2.0 * h)], rate[inner & (z >= 2.0 * h)]
+
+
+@pytest.mark.unit
+@pytest.mark.parametrize("numerics, max_near_bed", [({}, 0.03), (MARRONE, 0.12)],
+                         ids=["cubic-spline", "wendland-c2"])
+def test_free_slip_wall_leaves_a_stagnation_flow_incompressible(tank_case, numerics,
+                                                                max_near_bed):
+    """Free-slip: the near-bed rate stays within 3 % of rho0 a on average (the normal
+    component is a Shepard mean, not an exact continuation: up to 3 % (cubic spline) and
+    12 % (Wendland, its wider support) at single particles); no-slip: the mean near-bed rate
+    is a compression above 10 % of rho0 a (observed 0.20 and 0.17), so the test can tell
+    them apart. The interior reads the field's zero divergence to round-off either way."""
+    near, interior = stagnation_rates(tank_case, "free-slip", numerics)
+    assert near.size > 0 and interior.size > 0
+    assert abs(near.mean()) < 0.03, near.mean()
+    assert np.max(np.abs(near)) < max_near_bed, np.max(np.abs(near))
+    assert np.max(np.abs(interior)) < 1e-12
+    near_no_slip, _ = stagnation_rates(tank_case, "no-slip", numerics)
+    assert near_no_slip.mean() > 0.1, near_no_slip.mean()
+
+
+@pytest.mark.verification
+def test_dambreak_numerics_with_free_slip_walls_keep_a_tank_at_rest(tank_case):
+    """0.1 m of water at 5 mm (20 layers) with the dam-break case's [sph] numerics and
+    free-slip walls, 0.5 s: the fluid stays at rest (|u| below 1 % of sqrt(g H)), the mean
+    pressure in ten depth bands is within 3 % of rho0 g H of rho0 g depth (observed 2.5 %,
+    2.3 % with no-slip walls: these numerics, the filter counted in steps and shifting, miss
+    the default numerics' 2 % either way), and the side wall
+    read by face interpolation within 3 % of rho0 g H of the hydrostatic pressure over the
+    lower 80 % of the depth (a free-slip wall keeps the fluid's tangential velocity: it must
+    not let the column slump or slide along it)."""
+    from comparison.runs.validation.dambreak import dambreak_case
+
+    height, spacing = 0.1, 0.005
+    shipped = dambreak_case().sph
+    case = tank_case(height, spacing).with_scene(wall_slip="free-slip").with_sph(
+        artificial_viscosity=shipped.artificial_viscosity,
+        density_diffusion=shipped.density_diffusion, density_filter=shipped.density_filter,
+        density_filter_period=shipped.density_filter_period,
+        density_filter_schedule=shipped.density_filter_schedule,
+        particle_shifting=shipped.particle_shifting,
+        particle_shifting_coefficient=shipped.particle_shifting_coefficient)
+    assert case.scene.wall_slip == "free-slip"
+    model = Model.from_case(case, threads=1)
+    rho0 = case.material.density
+    solids = case.scene.solids(3 * spacing)
+    model.advance_to(0.4)
+    wall_z = np.linspace(0.005, 0.08, 16)
+    sensor = WallInterpolationSensor("side", np.zeros_like(wall_z), wall_z, 0.01,
+                                     model.kernel_on_arrays, model.kernel_support,
+                                     gravity=case.scene.gravity())
+    errors, wall_errors, speeds = [], [], []
+    for k in range(1, 11):
+        model.advance_to(0.4 + 0.01 * k)
+        assert model.wall_penetrations(solids).size == 0
+        view = model.view()
+        speeds.append(np.max(np.hypot(view.u, view.w)))
+        p_wall, _ = sensor.point_pressures(view)
+        wall_errors.append(np.max(np.abs(p_wall - rho0 * GRAVITY * (height - wall_z))))
+        edges = np.linspace(0.0, height, 11)
+        for lo, hi in zip(edges[:-1], edges[1:]):
+            inside = ((height - view.z) >= lo) & ((height - view.z) < hi)
+            expected = rho0 * GRAVITY * np.mean(height - view.z[inside])
+            errors.append(abs(view.pressure[inside].mean() - expected))
+    scale = rho0 * GRAVITY * height
+    assert max(speeds) < 0.01 * math.sqrt(GRAVITY * height), max(speeds)
+    assert max(errors) < 0.03 * scale, max(errors)
+    assert max(wall_errors) < 0.03 * scale, max(wall_errors)
