@@ -17,7 +17,9 @@ class SphNumerics:
     schedule ("time": at multiples of density_filter_interval_s [s], by default
     density_filter_period_steps x 0.25 h / c; "steps": every density_filter_period_steps
     steps); artificial_viscosity alpha [-] (0: none, the source's choice) and its
-    artificial_viscosity_form ("monaghan" or "marrone");
+    artificial_viscosity_form ("monaghan" or "marrone"); continuity_wall_velocity: "slip"
+    (the wall particles' extrapolated velocity) or "mirror" (its free-slip mirror, for
+    no-slip walls too) in the continuity equation;
     neighbour_skin [fraction of h_s] of the Verlet list; regularisation_accuracy:
     the share of the mean shear rate below which the default eta_max stops
     representing the yield stress; min_layers across the film or gate opening;
@@ -88,6 +90,15 @@ class SphNumerics:
     artificial_viscosity_form: str = quantity("artificial_viscosity_form", "",
                                               choices=("monaghan", "marrone"),
                                               default="monaghan")
+    # the wall velocity the continuity equation reads (sph.interactions): "slip" (the
+    # default), the wall particle's own, so a no-slip wall reverses the tangential velocity
+    # too; "mirror", the free-slip mirror u~ - 2 (u~.n) n whatever the wall's slip (the
+    # viscous terms keep the no-slip reversal). Where the tangential velocity varies along a
+    # no-slip wall (a flow turning at the foot of a plate) "slip" reads it as a compression:
+    # 0.2 rho0 a next to the bed in the stagnation flow u = a x, w = -a z
+    # (tests/sph/test_wall_continuity.py), which is divergence-free
+    continuity_wall_velocity: str = quantity("continuity_wall_velocity", "",
+                                             choices=("slip", "mirror"), default="slip")
     neighbour_skin: float = quantity("neighbour_skin", "", low=0.0, high=1.0, default=0.2)
     regularisation_accuracy: float = quantity("regularisation_accuracy", "", low=1e-6, high=0.5,
                                               default=0.01)

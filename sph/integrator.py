@@ -38,7 +38,7 @@ Parameters = collections.namedtuple("Parameters", [
     "box_z_max", "dt_min", "viscous_laplacian", "repulsion_radius", "repulsion_strength",
     "particle_spacing", "shifting", "shifting_coefficient", "filter_interval",
     "shifting_interval", "tensile_correction", "tensile_reference_kernel", "kernel",
-    "diffusion_form", "viscosity_form"])
+    "diffusion_form", "viscosity_form", "continuity_mirror"])
 
 FILTER_NONE, FILTER_SHEPARD, FILTER_MEAN = 0, 1, 2
 
@@ -81,7 +81,8 @@ def evaluate_rates(pa, prm, nbr_start, nbr, pair_factor):
                             prm.viscous_laplacian, prm.repulsion_radius, prm.repulsion_strength,
                             prm.tensile_correction, prm.tensile_reference_kernel,
                             pa.ax, pa.az, pa.drho, prm.kernel, prm.diffusion_form, grad_rho_x,
-                            grad_rho_z, prm.viscosity_form, pa.normal_x, pa.normal_z, pa.slip)
+                            grad_rho_z, prm.viscosity_form, pa.normal_x, pa.normal_z, pa.slip,
+                            prm.continuity_mirror)
 
 
 @numba.njit(cache=True)

@@ -219,7 +219,8 @@ def momentum_and_continuity(x, z, u, w, rho, p, mass, kind, nbr_start, nbr, flui
                             pair_factor, tau_xx, tau_zz, tau_xz, viscosity, viscous_laplacian,
                             repulsion_radius, repulsion_strength, tensile_correction,
                             tensile_reference_kernel, ax, az, drho, kernel, diffusion_form,
-                            grad_rho_x, grad_rho_z, viscosity_form, normal_x, normal_z, slip):
+                            grad_rho_x, grad_rho_z, viscosity_form, normal_x, normal_z, slip,
+                            continuity_mirror=False):
     """Accelerations [m/s^2] and density rates [kg/m3/s] of the fluid particles.
 
     du_i/dt = sum_j m_j [-(P_i/rho_i^2 + P_j/rho_j^2) grad_i W + (tau_i/rho_i^2 +
@@ -249,6 +250,14 @@ def momentum_and_continuity(x, z, u, w, rho, p, mass, kind, nbr_start, nbr, flui
     al.'s ghost particles do in an inviscid flow: with the no-slip mirror this viscosity
     (alpha h c / 8 = 5e-3 m^2/s at 20 mm, 5000 x water's) dragged the dam-break front
     along the bed and delayed its arrival at the plate by 0.35 t*.
+
+    continuity_mirror (sph.continuity_wall_velocity = "mirror"): a no-slip wall particle
+    enters the continuity sum with the same free-slip mirror, u~ - 2 (u~.n) n, instead of
+    u_k = -u~; its reversed tangential velocity stays in the viscous terms. The reversal
+    is the no-slip condition for a shear, but read by m_k (u_i - u_k) . grad W it turns a
+    tangential velocity that varies along the wall into a compression of the fluid next
+    to it: about 0.2 rho0 a in the divergence-free stagnation flow u = a x, w = -a z
+    against a bed, the flow at the foot of a plate.
 
     viscous_laplacian selects the viscous operator: False, the stress divergence
     above (physics.md's form, a double first derivative that leaves the odd-even
@@ -316,6 +325,15 @@ def momentum_and_continuity(x, z, u, w, rho, p, mass, kind, nbr_start, nbr, flui
             sxz = txz_i + tau_xz[j] * inv_rho2_j
             du = ui - u[j]
             dw = wi - w[j]
+            # the free-slip mirror of a no-slip wall particle's velocity (u~ = -u_k)
+            du_mirror = du
+            dw_mirror = dw
+            if kind[j] != FLUID and slip[j] == NO_SLIP and (
+                    continuity_mirror or (artificial_viscosity > 0.0
+                                          and viscosity_form == VISCOSITY_MARRONE)):
+                un = -(u[j] * normal_x[j] + w[j] * normal_z[j])
+                du_mirror = ui - (-u[j] - 2.0 * un * normal_x[j])
+                dw_mirror = wi - (-w[j] - 2.0 * un * normal_z[j])
             if viscous_laplacian:
                 r2 = dx * dx + dz * dz
                 lap = (viscosity[i] + viscosity[j]) / (rhoi * rhoj) * f * r2 / (r2 + 0.01 * h * h)
@@ -327,17 +345,9 @@ def momentum_and_continuity(x, z, u, w, rho, p, mass, kind, nbr_start, nbr, flui
             if artificial_viscosity > 0.0 and viscosity_form == VISCOSITY_MARRONE:
                 r2 = dx * dx + dz * dz
                 if r2 > 0.0:
-                    dua = du
-                    dwa = dw
-                    if kind[j] != FLUID and slip[j] == NO_SLIP:
-                        ut = -u[j]
-                        wt = -w[j]
-                        un = ut * normal_x[j] + wt * normal_z[j]
-                        dua = ui - (ut - 2.0 * un * normal_x[j])
-                        dwa = wi - (wt - 2.0 * un * normal_z[j])
                     # pi_ij = (u_j - u_i).(x_j - x_i) / r^2 = (du.d) / r^2
                     visc = artificial_viscosity * h * c * rho0 / (rhoi * rhoj) \
-                        * (dua * dx + dwa * dz) / r2
+                        * (du_mirror * dx + dw_mirror * dz) / r2
                     # acc_x += m_j visc grad (the mass is applied below)
                     fx += visc * gradx
                     fz += visc * gradz
@@ -350,7 +360,10 @@ def momentum_and_continuity(x, z, u, w, rho, p, mass, kind, nbr_start, nbr, flui
                     fz -= visc * gradz
             acc_x += mj * fx
             acc_z += mj * fz
-            rate += mj * (du * gradx + dw * gradz)
+            if continuity_mirror:
+                rate += mj * (du_mirror * gradx + dw_mirror * gradz)
+            else:
+                rate += mj * (du * gradx + dw * gradz)
             if repulsion_radius > 0.0 and kind[j] != FLUID:
                 r2 = dx * dx + dz * dz
                 if r2 < repulsion_radius * repulsion_radius:

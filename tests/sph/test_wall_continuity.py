@@ -27,13 +27,14 @@ MARRONE = dict(kernel="wendland-c2", smoothing_ratio=2.0,
 STRAIN_RATE = 10.0  # a [1/s] of the stagnation flow
 
 
-def stagnation_rates(tank_case, slip, numerics):
+def stagnation_rates(tank_case, slip, numerics, continuity_wall_velocity="slip"):
     """drho / (rho0 a) [-] of the fluid particles more than 2 h from the side walls and the
     free surface, split into those within 2 h of the bed and the others, in the stagnation
     flow u = a (x - x_c), w = -a z at uniform density, diffusion and viscosity off."""
     width, depth = 0.2, 0.1
     case = tank_case(depth, 0.005, width=width, column_width=width).with_scene(
-        wall_slip=slip).with_sph(density_diffusion=0.0, artificial_viscosity=0.0, **numerics)
+        wall_slip=slip).with_sph(density_diffusion=0.0, artificial_viscosity=0.0,
+                                 continuity_wall_velocity=continuity_wall_velocity, **numerics)
     model = Model.from_case(case, threads=1)
     pa, h = model.pa, model.prm.h
     f = pa.fluid_idx
@@ -115,3 +116,17 @@ def test_dambreak_numerics_with_free_slip_walls_keep_a_tank_at_rest(tank_case):
     assert max(speeds) < 0.01 * math.sqrt(GRAVITY * height), max(speeds)
     assert max(errors) < 0.03 * scale, max(errors)
     assert max(wall_errors) < 0.03 * scale, max(wall_errors)
+
+
+@pytest.mark.unit
+@pytest.mark.parametrize("numerics", [{}, MARRONE], ids=["cubic-spline", "wendland-c2"])
+def test_mirror_option_gives_a_no_slip_wall_the_free_slip_continuity(tank_case, numerics):
+    """sph.continuity_wall_velocity = "mirror": a no-slip wall's continuity rates are the
+    free-slip wall's (the mirror of u~ is the same vector either way; to round-off), and
+    the default ("slip") keeps the no-slip reading."""
+    near_free, interior_free = stagnation_rates(tank_case, "free-slip", numerics)
+    near_mirror, interior_mirror = stagnation_rates(tank_case, "no-slip", numerics, "mirror")
+    assert np.allclose(near_mirror, near_free, rtol=0.0, atol=1e-12)
+    assert np.allclose(interior_mirror, interior_free, rtol=0.0, atol=1e-12)
+    near_slip, _ = stagnation_rates(tank_case, "no-slip", numerics, "slip")
+    assert np.max(np.abs(near_slip - near_free)) > 0.1
