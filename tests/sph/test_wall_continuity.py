@@ -19,6 +19,7 @@ import pytest
 from cases.constants import GRAVITY
 from cases.sensors import WallInterpolationSensor
 from sph.integrator import evaluate_rates
+from sph.interactions import momentum_and_continuity
 from sph.model import Model
 
 MARRONE = dict(kernel="wendland-c2", smoothing_ratio=2.0,
@@ -27,10 +28,13 @@ MARRONE = dict(kernel="wendland-c2", smoothing_ratio=2.0,
 STRAIN_RATE = 10.0  # a [1/s] of the stagnation flow
 
 
-def stagnation_rates(tank_case, slip, numerics, continuity_wall_velocity="slip"):
+def stagnation_rates(tank_case, slip, numerics, continuity_wall_velocity="slip",
+                     exact_bed=False):
     """drho / (rho0 a) [-] of the fluid particles more than 2 h from the side walls and the
     free surface, split into those within 2 h of the bed and the others, in the stagnation
-    flow u = a (x - x_c), w = -a z at uniform density, diffusion and viscosity off."""
+    flow u = a (x - x_c), w = -a z at uniform density, diffusion and viscosity off.
+    exact_bed: the continuity sum is evaluated again with the bed particles carrying the
+    flow's own continuation instead of their extrapolated velocities."""
     width, depth = 0.2, 0.1
     case = tank_case(depth, 0.005, width=width, column_width=width).with_scene(
         wall_slip=slip).with_sph(density_diffusion=0.0, artificial_viscosity=0.0,
@@ -44,6 +48,20 @@ def stagnation_rates(tank_case, slip, numerics, continuity_wall_velocity="slip")
     pa.u[f] = STRAIN_RATE * (pa.x[f] - 0.5 * width)
     pa.w[f] = -STRAIN_RATE * pa.z[f]
     evaluate_rates(pa, model.prm, model.nbr_start, model.nbr, model.pair_factor)
+    if exact_bed:
+        prm = model.prm
+        bed = pa.boundary_idx[pa.z[pa.boundary_idx] < 0.0]
+        pa.u[bed] = STRAIN_RATE * (pa.x[bed] - 0.5 * width)
+        pa.w[bed] = -STRAIN_RATE * pa.z[bed]
+        no_gradient = np.zeros(pa.x.size)
+        momentum_and_continuity(
+            pa.x, pa.z, pa.u, pa.w, pa.rho, pa.p, pa.mass, pa.kind, model.nbr_start, model.nbr,
+            f, prm.h, prm.period, prm.rho0, prm.c, prm.gx, prm.gz, 0.0, 0.0, model.pair_factor,
+            pa.tau_xx, pa.tau_zz, pa.tau_xz, pa.viscosity, prm.viscous_laplacian,
+            prm.repulsion_radius, prm.repulsion_strength, prm.tensile_correction,
+            prm.tensile_reference_kernel, pa.ax, pa.az, pa.drho, prm.kernel, prm.diffusion_form,
+            no_gradient, no_gradient, prm.viscosity_form, pa.normal_x, pa.normal_z, pa.slip,
+            False)
     x, z = pa.x[f], pa.z[f]
     inner = (x > 2.0 * h) & (x < width - 2.0 * h) & (z < depth - 2.0 * h)
     rate = pa.drho[f] / (case.material.density * STRAIN_RATE)
@@ -130,3 +148,18 @@ def test_mirror_option_gives_a_no_slip_wall_the_free_slip_continuity(tank_case, 
     assert np.allclose(interior_mirror, interior_free, rtol=0.0, atol=1e-12)
     near_slip, _ = stagnation_rates(tank_case, "no-slip", numerics, "slip")
     assert np.max(np.abs(near_slip - near_free)) > 0.1
+
+
+@pytest.mark.unit
+@pytest.mark.parametrize("numerics", [{}, MARRONE], ids=["cubic-spline", "wendland-c2"])
+def test_what_is_left_at_a_free_slip_wall_is_the_velocity_extrapolation(tank_case, numerics):
+    """With the flow's own continuation on the bed rows (what a mirrored ghost fluid
+    carries) the continuity sum reads the zero divergence next to the bed too, so the
+    free-slip wall's residual (a mean expansion of 1 % of rho0 a with the cubic spline at
+    h = 1.2 delta, 2 % with Wendland at h = 2 delta, up to 10 % at single particles) is
+    the Shepard-mean extrapolation of the normal velocity, the same value for every row
+    however deep, not the sum."""
+    near, _ = stagnation_rates(tank_case, "free-slip", numerics, exact_bed=True)
+    assert np.max(np.abs(near)) < 1e-12, np.max(np.abs(near))
+    extrapolated, _ = stagnation_rates(tank_case, "free-slip", numerics)
+    assert extrapolated.mean() < -0.005, extrapolated.mean()
