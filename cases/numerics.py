@@ -19,8 +19,7 @@ class SphNumerics:
     steps); artificial_viscosity alpha [-] (0: none, the source's choice) and its
     artificial_viscosity_form ("monaghan" or "marrone"); continuity_wall_velocity: "slip"
     (the wall particles' extrapolated velocity) or "mirror" (its free-slip mirror, for
-    no-slip walls too) in the continuity equation; wall_velocity_extrapolation: "shepard"
-    or "linear" (the wall particles' normal velocity continued to their depth);
+    no-slip walls too) in the continuity equation;
     neighbour_skin [fraction of h_s] of the Verlet list; regularisation_accuracy:
     the share of the mean shear rate below which the default eta_max stops
     representing the yield stress; min_layers across the film or gate opening;
@@ -100,15 +99,6 @@ class SphNumerics:
     # (tests/sph/test_wall_continuity.py), which is divergence-free
     continuity_wall_velocity: str = quantity("continuity_wall_velocity", "",
                                              choices=("slip", "mirror"), default="slip")
-    # the normal velocity of a wall particle (sph.interactions.extrapolate_boundary_flow):
-    # "shepard" (the default), the fluid's Shepard mean mirrored, the same for every wall
-    # row; "linear", continued linearly through the face to the particle's depth, as a
-    # mirrored ghost fluid carries it. With "shepard" a stagnation flow against a wall
-    # reads a near-wall expansion of 1 % (cubic spline, h = 1.2 delta) to 2 % (Wendland,
-    # h = 2 delta) of rho0 a (tests/sph/test_wall_continuity.py)
-    wall_velocity_extrapolation: str = quantity("wall_velocity_extrapolation", "",
-                                                choices=("shepard", "linear"),
-                                                default="shepard")
     neighbour_skin: float = quantity("neighbour_skin", "", low=0.0, high=1.0, default=0.2)
     regularisation_accuracy: float = quantity("regularisation_accuracy", "", low=1e-6, high=0.5,
                                               default=0.01)

@@ -38,7 +38,7 @@ Parameters = collections.namedtuple("Parameters", [
     "box_z_max", "dt_min", "viscous_laplacian", "repulsion_radius", "repulsion_strength",
     "particle_spacing", "shifting", "shifting_coefficient", "filter_interval",
     "shifting_interval", "tensile_correction", "tensile_reference_kernel", "kernel",
-    "diffusion_form", "viscosity_form", "continuity_mirror", "wall_linear_normal"])
+    "diffusion_form", "viscosity_form", "continuity_mirror"])
 
 FILTER_NONE, FILTER_SHEPARD, FILTER_MEAN = 0, 1, 2
 
@@ -58,7 +58,7 @@ def evaluate_rates(pa, prm, nbr_start, nbr, pair_factor):
     extrapolate_boundary_flow(pa.x, pa.z, pa.u, pa.w, pa.rho, pa.p, pa.kind, pa.normal_x,
                               pa.normal_z, pa.slip, nbr_start, nbr, pa.boundary_idx, prm.h,
                               prm.period, prm.rho0, prm.c, prm.gx, prm.gz, pa.shepard_sum,
-                              prm.kernel, prm.wall_linear_normal, prm.particle_spacing)
+                              prm.kernel)
     strain_rate_and_stress(pa.x, pa.z, pa.u, pa.w, pa.rho, pa.mass, nbr_start, nbr,
                            pa.fluid_idx, prm.h, prm.period, prm.yield_stress, prm.consistency,
                            prm.flow_index, prm.viscosity_max, pair_factor, pa.eps_xx, pa.eps_zz,

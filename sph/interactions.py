@@ -56,8 +56,7 @@ def equation_of_state(rho, p, fluid_idx, rho0, c):
 @numba.njit(cache=True, parallel=True)
 def extrapolate_boundary_flow(x, z, u, w, rho, p, kind, normal_x, normal_z, slip,
                               nbr_start, nbr, boundary_idx, h, period, rho0, c, gx, gz,
-                              shepard_sum, kernel=KERNEL_CUBIC_SPLINE, linear_normal=False,
-                              spacing=0.0):
+                              shepard_sum, kernel=KERNEL_CUBIC_SPLINE):
     """Boundary velocity, pressure and density from the fluid around each wall particle.
 
     u_k = 2 u_wall - u~ (no-slip: both components reversed) or u~ - 2 (u~.n) n
@@ -68,17 +67,6 @@ def extrapolate_boundary_flow(x, z, u, w, rho, p, kind, normal_x, normal_z, slip
     rho_k = rho0 + P_k / c^2.
     The walls are at rest. shepard_sum[k] keeps sum W for the stress pass. kernel: the
     kernel's id (sph.kernel).
-
-    linear_normal (sph.wall_velocity_extrapolation = "linear"): the normal component is
-    continued linearly through the wall face, where it is zero, to the particle's own
-    depth instead of mirrored at the Shepard mean's: u_k.n = -(u~.n) d_k / d~, d_k =
-    (m + 1/2) delta the particle's depth behind the face (m: the wall particles between it
-    and the face along its normal, one lattice line; delta = spacing [m]) and d~ = sum W
-    (x_j - x_k).n / sum W - d_k the mean distance of the fluid seen from the face (at
-    least delta / 2). Exact for a normal velocity linear in the distance from the wall,
-    as a mirrored ghost fluid is; the Shepard mirror gives every row the value of the
-    mean, too little for the deep rows of a wide kernel (four rows at h = 2 delta).
-    The tangential component is as above.
     """
     support = KERNEL_SUPPORT * h
     for a in numba.prange(boundary_idx.shape[0]):
@@ -89,20 +77,12 @@ def extrapolate_boundary_flow(x, z, u, w, rho, p, kind, normal_x, normal_z, slip
         sp = 0.0
         srx = 0.0
         srz = 0.0
-        s_offset = 0.0
-        rows_above = 0
         for q in range(nbr_start[k], nbr_start[k + 1]):
             j = nbr[q]
+            if kind[j] != FLUID:
+                continue
             dx = minimum_image(x[k] - x[j], period)
             dz = z[k] - z[j]
-            if kind[j] != FLUID:
-                if linear_normal:
-                    # a wall particle between this one and the face, on its normal line
-                    t = -(dx * normal_x[k] + dz * normal_z[k])
-                    lateral = abs(dx * normal_z[k] - dz * normal_x[k])
-                    if t > 0.5 * spacing and lateral < 0.25 * spacing:
-                        rows_above += 1
-                continue
             r = math.sqrt(dx * dx + dz * dz)
             if r >= support:
                 continue
@@ -113,24 +93,17 @@ def extrapolate_boundary_flow(x, z, u, w, rho, p, kind, normal_x, normal_z, slip
             sp += p[j] * wk
             srx += rho[j] * dx * wk
             srz += rho[j] * dz * wk
-            s_offset -= (dx * normal_x[k] + dz * normal_z[k]) * wk
         shepard_sum[k] = sw
         if sw > 0.0:
             ut = su / sw
             wt = sv / sw
-            un = ut * normal_x[k] + wt * normal_z[k]
-            # the mirrored normal component, -u~.n, times the continuation's depth ratio
-            scale = 1.0
-            if linear_normal:
-                depth = (rows_above + 0.5) * spacing
-                scale = depth / max(s_offset / sw - depth, 0.5 * spacing)
             if slip[k] == NO_SLIP:
-                # both reversed; the normal part continued as the free-slip one
-                u[k] = -ut + (1.0 - scale) * un * normal_x[k]
-                w[k] = -wt + (1.0 - scale) * un * normal_z[k]
+                u[k] = -ut
+                w[k] = -wt
             else:
-                u[k] = ut - (1.0 + scale) * un * normal_x[k]
-                w[k] = wt - (1.0 + scale) * un * normal_z[k]
+                un = ut * normal_x[k] + wt * normal_z[k]
+                u[k] = ut - 2.0 * un * normal_x[k]
+                w[k] = wt - 2.0 * un * normal_z[k]
             # a wall never pulls: a negative (tensile) wall pressure draws particles into
             # the wall where the flow separates at a lip or corner
             p[k] = max((sp + gx * srx + gz * srz) / sw, 0.0)

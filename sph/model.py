@@ -191,8 +191,7 @@ class Model:
             kernel=KERNEL_KINDS[num.kernel],
             diffusion_form=DIFFUSION_FORMS[num.density_diffusion_form],
             viscosity_form=VISCOSITY_FORMS[num.artificial_viscosity_form],
-            continuity_mirror=num.continuity_wall_velocity == "mirror",
-            wall_linear_normal=num.wall_velocity_extrapolation == "linear")
+            continuity_mirror=num.continuity_wall_velocity == "mirror")
         report = NumericsReport(c, eta_max, filter_interval, h, spacing, int(pa.fluid_idx.size),
                                 int(pa.boundary_idx.size))
         model = cls(pa, params, report, ids=np.arange(n))

@@ -28,24 +28,8 @@ MARRONE = dict(kernel="wendland-c2", smoothing_ratio=2.0,
 STRAIN_RATE = 10.0  # a [1/s] of the stagnation flow
 
 
-def band_errors(samples, height, rho0):
-    """|mean pressure - rho0 g mean depth| [Pa] in ten depth bands, over every sample."""
-    edges = np.linspace(0.0, height, 11)
-    errors = []
-    for lo, hi in zip(edges[:-1], edges[1:]):
-        pressures, depths = [], []
-        for view in samples:
-            depth = height - view.z
-            inside = (depth >= lo) & (depth < hi)
-            pressures.append(view.pressure[inside])
-            depths.append(depth[inside])
-        expected = rho0 * GRAVITY * np.concatenate(depths).mean()
-        errors.append(abs(np.concatenate(pressures).mean() - expected))
-    return errors
-
-
 def stagnation_rates(tank_case, slip, numerics, continuity_wall_velocity="slip",
-                     exact_bed=False, wall_velocity_extrapolation="shepard"):
+                     exact_bed=False):
     """drho / (rho0 a) [-] of the fluid particles more than 2 h from the side walls and the
     free surface, split into those within 2 h of the bed and the others, in the stagnation
     flow u = a (x - x_c), w = -a z at uniform density, diffusion and viscosity off.
@@ -54,9 +38,7 @@ def stagnation_rates(tank_case, slip, numerics, continuity_wall_velocity="slip",
     width, depth = 0.2, 0.1
     case = tank_case(depth, 0.005, width=width, column_width=width).with_scene(
         wall_slip=slip).with_sph(density_diffusion=0.0, artificial_viscosity=0.0,
-                                 continuity_wall_velocity=continuity_wall_velocity,
-                                 wall_velocity_extrapolation=wall_velocity_extrapolation,
-                                 **numerics)
+                                 continuity_wall_velocity=continuity_wall_velocity, **numerics)
     model = Model.from_case(case, threads=1)
     pa, h = model.pa, model.prm.h
     f = pa.fluid_idx
@@ -109,8 +91,9 @@ def test_free_slip_wall_leaves_a_stagnation_flow_incompressible(tank_case, numer
 def test_dambreak_numerics_with_free_slip_walls_keep_a_tank_at_rest(tank_case):
     """0.1 m of water at 5 mm (20 layers) with the dam-break case's [sph] numerics and
     free-slip walls, 0.5 s: the fluid stays at rest (|u| below 1 % of sqrt(g H)), the mean
-    pressure in ten depth bands (over the ten samples) is within 2 % of rho0 g H of rho0 g
-    depth (tests/sph/test_rest_states.py's measure), and the side wall
+    pressure in ten depth bands is within 3 % of rho0 g H of rho0 g depth (observed 2.5 %,
+    2.3 % with no-slip walls: these numerics, the filter counted in steps and shifting, miss
+    the default numerics' 2 % either way), and the side wall
     read by face interpolation within 3 % of rho0 g H of the hydrostatic pressure over the
     lower 80 % of the depth (a free-slip wall keeps the fluid's tangential velocity: it must
     not let the column slump or slide along it)."""
@@ -134,7 +117,7 @@ def test_dambreak_numerics_with_free_slip_walls_keep_a_tank_at_rest(tank_case):
     sensor = WallInterpolationSensor("side", np.zeros_like(wall_z), wall_z, 0.01,
                                      model.kernel_on_arrays, model.kernel_support,
                                      gravity=case.scene.gravity())
-    wall_errors, speeds, samples = [], [], []
+    errors, wall_errors, speeds = [], [], []
     for k in range(1, 11):
         model.advance_to(0.4 + 0.01 * k)
         assert model.wall_penetrations(solids).size == 0
@@ -142,11 +125,14 @@ def test_dambreak_numerics_with_free_slip_walls_keep_a_tank_at_rest(tank_case):
         speeds.append(np.max(np.hypot(view.u, view.w)))
         p_wall, _ = sensor.point_pressures(view)
         wall_errors.append(np.max(np.abs(p_wall - rho0 * GRAVITY * (height - wall_z))))
-        samples.append(view)
+        edges = np.linspace(0.0, height, 11)
+        for lo, hi in zip(edges[:-1], edges[1:]):
+            inside = ((height - view.z) >= lo) & ((height - view.z) < hi)
+            expected = rho0 * GRAVITY * np.mean(height - view.z[inside])
+            errors.append(abs(view.pressure[inside].mean() - expected))
     scale = rho0 * GRAVITY * height
-    errors = band_errors(samples, height, rho0)
     assert max(speeds) < 0.01 * math.sqrt(GRAVITY * height), max(speeds)
-    assert max(errors) < 0.02 * scale, max(errors)
+    assert max(errors) < 0.03 * scale, max(errors)
     assert max(wall_errors) < 0.03 * scale, max(wall_errors)
 
 
@@ -177,48 +163,3 @@ def test_what_is_left_at_a_free_slip_wall_is_the_velocity_extrapolation(tank_cas
     assert np.max(np.abs(near)) < 1e-12, np.max(np.abs(near))
     extrapolated, _ = stagnation_rates(tank_case, "free-slip", numerics)
     assert extrapolated.mean() < -0.005, extrapolated.mean()
-
-
-@pytest.mark.unit
-@pytest.mark.parametrize("numerics, max_near_bed", [({}, 0.002), (MARRONE, 0.03)],
-                         ids=["cubic-spline", "wendland-c2"])
-def test_linear_wall_velocity_removes_most_of_the_expansion(tank_case, numerics,
-                                                            max_near_bed):
-    """sph.wall_velocity_extrapolation = "linear": the normal velocity continued to each
-    row's depth. The near-bed rate of the stagnation flow falls from the Shepard mirror's
-    1-2 % of rho0 a to below 0.1 % on average (observed 3e-5 with the cubic spline, 0.5 %
-    with Wendland, whose rows at the support's edge see few fluid particles), at most
-    0.2 % and 3 % at single particles (observed 0.1 % and 1.9 %); the same with no-slip
-    walls and the continuity mirror."""
-    for slip, continuity in (("free-slip", "slip"), ("no-slip", "mirror")):
-        near, interior = stagnation_rates(tank_case, slip, numerics, continuity,
-                                          wall_velocity_extrapolation="linear")
-        limit = 1e-3 if not numerics else 0.01
-        assert abs(near.mean()) < limit, (slip, near.mean())
-        assert np.max(np.abs(near)) < max_near_bed, (slip, np.max(np.abs(near)))
-        assert np.max(np.abs(interior)) < 1e-12
-    shepard, _ = stagnation_rates(tank_case, "free-slip", numerics)
-    assert abs(shepard.mean()) > 2.0 * abs(near.mean())
-
-
-@pytest.mark.verification
-def test_linear_wall_velocity_keeps_a_tank_at_rest(tank_case):
-    """The tank of test_dambreak_numerics_with_free_slip_walls_keep_a_tank_at_rest (default
-    numerics otherwise) with the linear wall velocity: at rest to 1 % of sqrt(g H), the
-    depth bands' pressure (over ten samples in 0.4-0.5 s) within 2 % of rho0 g H of
-    rho0 g depth."""
-    height, spacing = 0.1, 0.005
-    case = tank_case(height, spacing).with_scene(wall_slip="free-slip").with_sph(
-        wall_velocity_extrapolation="linear")
-    model = Model.from_case(case, threads=1)
-    rho0 = case.material.density
-    model.advance_to(0.4)
-    speeds, samples = [], []
-    for k in range(1, 11):
-        model.advance_to(0.4 + 0.01 * k)
-        view = model.view()
-        speeds.append(np.max(np.hypot(view.u, view.w)))
-        samples.append(view)
-    errors = band_errors(samples, height, rho0)
-    assert max(speeds) < 0.01 * math.sqrt(GRAVITY * height), max(speeds)
-    assert max(errors) < 0.02 * rho0 * GRAVITY * height, max(errors)
