@@ -28,6 +28,22 @@ MARRONE = dict(kernel="wendland-c2", smoothing_ratio=2.0,
 STRAIN_RATE = 10.0  # a [1/s] of the stagnation flow
 
 
+def band_errors(samples, height, rho0):
+    """|mean pressure - rho0 g mean depth| [Pa] in ten depth bands, over every sample."""
+    edges = np.linspace(0.0, height, 11)
+    errors = []
+    for lo, hi in zip(edges[:-1], edges[1:]):
+        pressures, depths = [], []
+        for view in samples:
+            depth = height - view.z
+            inside = (depth >= lo) & (depth < hi)
+            pressures.append(view.pressure[inside])
+            depths.append(depth[inside])
+        expected = rho0 * GRAVITY * np.concatenate(depths).mean()
+        errors.append(abs(np.concatenate(pressures).mean() - expected))
+    return errors
+
+
 def stagnation_rates(tank_case, slip, numerics, continuity_wall_velocity="slip",
                      exact_bed=False):
     """drho / (rho0 a) [-] of the fluid particles more than 2 h from the side walls and the
@@ -91,9 +107,8 @@ def test_free_slip_wall_leaves_a_stagnation_flow_incompressible(tank_case, numer
 def test_dambreak_numerics_with_free_slip_walls_keep_a_tank_at_rest(tank_case):
     """0.1 m of water at 5 mm (20 layers) with the dam-break case's [sph] numerics and
     free-slip walls, 0.5 s: the fluid stays at rest (|u| below 1 % of sqrt(g H)), the mean
-    pressure in ten depth bands is within 3 % of rho0 g H of rho0 g depth (observed 2.5 %,
-    2.3 % with no-slip walls: these numerics, the filter counted in steps and shifting, miss
-    the default numerics' 2 % either way), and the side wall
+    pressure in ten depth bands (over the ten samples) is within 2 % of rho0 g H of rho0 g
+    depth (tests/sph/test_rest_states.py's measure), and the side wall
     read by face interpolation within 3 % of rho0 g H of the hydrostatic pressure over the
     lower 80 % of the depth (a free-slip wall keeps the fluid's tangential velocity: it must
     not let the column slump or slide along it)."""
@@ -117,7 +132,7 @@ def test_dambreak_numerics_with_free_slip_walls_keep_a_tank_at_rest(tank_case):
     sensor = WallInterpolationSensor("side", np.zeros_like(wall_z), wall_z, 0.01,
                                      model.kernel_on_arrays, model.kernel_support,
                                      gravity=case.scene.gravity())
-    errors, wall_errors, speeds = [], [], []
+    wall_errors, speeds, samples = [], [], []
     for k in range(1, 11):
         model.advance_to(0.4 + 0.01 * k)
         assert model.wall_penetrations(solids).size == 0
@@ -125,14 +140,11 @@ def test_dambreak_numerics_with_free_slip_walls_keep_a_tank_at_rest(tank_case):
         speeds.append(np.max(np.hypot(view.u, view.w)))
         p_wall, _ = sensor.point_pressures(view)
         wall_errors.append(np.max(np.abs(p_wall - rho0 * GRAVITY * (height - wall_z))))
-        edges = np.linspace(0.0, height, 11)
-        for lo, hi in zip(edges[:-1], edges[1:]):
-            inside = ((height - view.z) >= lo) & ((height - view.z) < hi)
-            expected = rho0 * GRAVITY * np.mean(height - view.z[inside])
-            errors.append(abs(view.pressure[inside].mean() - expected))
+        samples.append(view)
     scale = rho0 * GRAVITY * height
+    errors = band_errors(samples, height, rho0)
     assert max(speeds) < 0.01 * math.sqrt(GRAVITY * height), max(speeds)
-    assert max(errors) < 0.03 * scale, max(errors)
+    assert max(errors) < 0.02 * scale, max(errors)
     assert max(wall_errors) < 0.03 * scale, max(wall_errors)
 
 
