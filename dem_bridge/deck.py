@@ -206,18 +206,25 @@ def check_ranks(case, ranks):
                          f"most {max(1, int(case.dem.slab_width // cutoff))} ranks")
 
 
-def flow_deck(case, reservoir_grain_count, files=FlowFiles(), ranks=None):
+def flow_deck(case, reservoir_grain_count, files=FlowFiles(), ranks=None, front_state=None,
+              from_state=None):
     """The flow deck of a grain-flume case (text).
 
     reservoir_grain_count: grains in reservoir_region after settling (the
     steady mode keeps it); ranks: MPI ranks across the width (None: dem.ranks).
+    front_state, from_state: saving the state at the front, starting from a saved
+    state (dem.dimension = 2 only: dem_bridge.plane.flow_deck).
     """
     mode = mode_of(case)
     _check_paths(files)
     ranks = case.dem.ranks if ranks is None else int(ranks)
     check_ranks(case, ranks)
     if case.dem.dimension == 2:
-        return plane.flow_deck(case, files, ranks)
+        return plane.flow_deck(case, files, ranks, front_state=front_state,
+                               from_state=from_state)
+    if front_state is not None or from_state is not None:
+        raise ValueError(f"case {case.name!r}: saving or starting from a flow state needs "
+                         f"dem.dimension = 2 (this case: {case.dem.dimension})")
     seeds = _seeds(case)[len(size_classes(case.material)) + 2:]
     schedule = flow_schedule(case)
     scene = case.scene

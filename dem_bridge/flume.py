@@ -14,12 +14,19 @@ run_grain_flume(case, out_dir) writes a cases.results.ResultsFolder:
                             time / dt; dumps/vtk/*.vtk for ParaView;
                             dumps/bed_grains.txt the frozen bed (2D: every fixed
                             grain: bed, gate and obstacle)
+    state_at_front.restart  (2D, save_state_at_front_m) the LIGGGHTS restart written
+    state_at_front.json     when the front reached that x: step, time_s, front_m
     snapshots/              particles_NNNNN.vtu/.npz + particles.pvd (x, z flume axes)
     liggghts/               the flow deck, meshes (3D), bed include (2D: with the gate's
                             and obstacle's grains), LIGGGHTS logs
 
 2D cases (dem.dimension = 2) run the decks of dem_bridge.plane; the per-width records
-use dem_bridge.width.flow_width (one mean diameter in 2D).
+use dem_bridge.width.flow_width (one mean diameter in 2D). A 2D run can save its state
+when its front (the largest x of a grain centre) reaches an x, and a 2D obstacle run can
+start from such a state (start_from): it adds the obstacle's grains to it and runs to the
+same end time; the saved run's dumps and grain counts up to the state's time are copied
+into its records, so they cover the whole run like a run from t = 0 (up to that time the
+two runs are one: the obstacle has touched no grain).
 
 The settled reservoir is cached under a key hashing the fill deck and its bed
 include (the exact LIGGGHTS input, which holds only what the settled state
@@ -54,6 +61,10 @@ from .width import flow_width
 from . import plane
 
 CACHE_ENV = "FLUME_DEM_SETTLE_CACHE"
+STATE_AT_FRONT = "state_at_front.restart"   # in the run folder
+STATE_FACTS = "state_at_front.json"
+START_STATE_LINK = "start_state.restart"    # in the run's liggghts folder
+_STATE_MARKER = re.compile(plane.STATE_MARKER + r" step=(\S+) front=(\S+)")
 SETTLE_FORMAT = 1  # bump when the cached folder's layout changes
 _MARKER = re.compile(SETTLE_MARKER + r" step=(\S+) rms_speed=(\S+) grains=(\S+) "
                      r"reservoir_grains=(\S+)")
@@ -250,23 +261,32 @@ class GrainFlumeRun:
     dump_paths: list = field(default_factory=list)
     snapshot_times_s: list = field(default_factory=list)
     record: dict = field(default_factory=dict)
+    saved_state: Path | None = None
 
 
-def _write_flow_inputs(case, work, settled, ranks):
-    """The flow deck and its inputs in `work`; returns the FlowFiles used."""
+def _link(target, link):
+    if link.is_symlink() or link.exists():
+        link.unlink()
+    try:
+        link.symlink_to(Path(target).resolve())
+    except OSError:
+        shutil.copyfile(target, link)
+
+
+def _write_flow_inputs(case, work, settled, ranks, front_state=None, from_state=None):
+    """The flow deck and its inputs in `work`; returns the FlowFiles used. front_state,
+    from_state (2D only): plane.flow_deck's; from_state is the saved restart's path."""
     files = FlowFiles(dump_pattern="../dumps/grains_*.txt", vtk_pattern="../dumps/vtk/grains_*.vtk",
                       bed_dump="../dumps/bed_grains.txt")
     (work / "meshes").mkdir(parents=True, exist_ok=True)
     (work.parent / "dumps" / "vtk").mkdir(parents=True, exist_ok=True)
-    restart_link = work / files.restart
-    if restart_link.is_symlink() or restart_link.exists():
-        restart_link.unlink()
-    try:
-        restart_link.symlink_to(settled.restart_path.resolve())
-    except OSError:
-        shutil.copyfile(settled.restart_path, restart_link)
+    _link(settled.restart_path, work / files.restart)
     chute = _bed_positions(case, bed_split_x(case), flow_box(case).x_hi)
-    if case.dem.dimension == 2:
+    if from_state is not None:
+        # the saved state holds the bed and the gate: the include adds the obstacle
+        _link(from_state, work / START_STATE_LINK)
+        (work / files.bed_include).write_text(plane.obstacle_include_text(case))
+    elif case.dem.dimension == 2:
         # no meshes: the bed, gate and obstacle are fixed grains of one include
         (work / files.bed_include).write_text(plane.flow_include_text(case, chute))
     else:
@@ -277,7 +297,9 @@ def _write_flow_inputs(case, work, settled, ranks):
         if obstacle is not None:
             (work / files.obstacle_stl).write_text(stl_text("obstacle", obstacle, width))
         (work / files.bed_include).write_text(bed_include_text(chute, case.material))
-    (work / "in.flow").write_text(flow_deck(case, settled.reservoir_grain_count, files, ranks))
+    (work / "in.flow").write_text(flow_deck(
+        case, settled.reservoir_grain_count, files, ranks, front_state=front_state,
+        from_state=START_STATE_LINK if from_state is not None else None))
     return files
 
 
@@ -286,19 +308,54 @@ def _dump_step(path):
     return int(match.group(1)) if match else -1
 
 
+def read_state_facts(state_path):
+    """The facts of a saved state (its STATE_FACTS beside it): step, time_s [s], front_m [m]
+    (the largest x of a grain centre when it was saved) and front_x_asked_m [m]."""
+    return json.loads((Path(state_path).parent / STATE_FACTS).read_text())
+
+
+def _copy_earlier_records(earlier_folder, results, state_step):
+    """Copy the dumps (text and VTK) of the run that saved a state, up to its step, into
+    results; return its grain-count rows (time_s, count, kinetic_energy_j) up to then."""
+    earlier = Path(earlier_folder)
+    for pattern, target in (("dumps/grains_*.txt", "dumps"), ("dumps/vtk/grains_*.vtk",
+                                                              "dumps/vtk")):
+        for path in earlier.glob(pattern):
+            step = re.search(r"_(\d+)\.[a-z]+$", path.name)  # also VTK's boundingBox files
+            if step and int(step.group(1)) <= state_step:
+                shutil.copyfile(path, results.path / target / path.name)
+    grains = earlier / "sensors" / "grains.csv"
+    if not grains.exists():
+        return []
+    import pandas as pd
+
+    frame = pd.read_csv(grains)
+    return frame[["time_s", "count", "kinetic_energy_j"]].to_numpy().tolist()
+
+
 def run_grain_flume(case, out_dir, ranks=None, cache_dir=None, timeout_s=None,
-                    write_snapshots=True):
+                    write_snapshots=True, save_state_at_front_m=None, start_from=None):
     """Settle (cached) and run the flow of a grain-flume case into ResultsFolder(out_dir).
 
     ranks: MPI ranks of the flow run across the slab width (None: case.dem.ranks);
     cache_dir: settled-restart cache (None: default_cache_dir()); timeout_s: wall
     limit [s] of each LIGGGHTS run; write_snapshots: also convert each text dump
-    into snapshots/ (VTU + NPZ). Returns a GrainFlumeRun.
+    into snapshots/ (VTU + NPZ). 2D only (dem.dimension = 2): save_state_at_front_m
+    [m]: write out_dir/STATE_AT_FRONT (and its STATE_FACTS) when the front first
+    reaches that x, checked every sample interval (GrainFlumeRun.saved_state: None if
+    it never did); start_from: such a state of a run of the same flume without the
+    obstacle: this run (with the obstacle) starts from it. Returns a GrainFlumeRun.
     """
     started = time.perf_counter()
     mode = mode_of(case)
     if case.dem.dimension == 2:
         plane.check_plane_case(case)  # before any work
+    elif save_state_at_front_m is not None or start_from is not None:
+        raise CaseError(f"case {case.name!r}: saving or starting from a flow state needs "
+                        f"dem.dimension = 2 (this case: {case.dem.dimension})")
+    if start_from is not None and case.scene.obstacle_height is None:
+        raise CaseError(f"case {case.name!r}: start_from continues a run with its obstacle "
+                        f"added; this case has no scene.obstacle_height_m")
     ranks = case.dem.ranks if ranks is None else int(ranks)
     check_ranks(case, ranks)
     find_liggghts(ranks)  # fail before any work when LIGGGHTS (or mpirun) is missing
@@ -312,13 +369,41 @@ def run_grain_flume(case, out_dir, ranks=None, cache_dir=None, timeout_s=None,
     for pattern in ("dumps/grains_*.txt", "dumps/vtk/grains_*.vtk"):
         for stale in results.path.glob(pattern):
             stale.unlink()
-    files = _write_flow_inputs(case, work, settled, ranks)
+    for stale in (results.path / STATE_AT_FRONT, results.path / STATE_FACTS):
+        if stale.exists():
+            stale.unlink()
+    schedule = flow_schedule(case)
+    dt = schedule.time_step_s
+    front_state = None
+    if save_state_at_front_m is not None:
+        front_state = plane.FrontState(front_x_m=float(save_state_at_front_m),
+                                       check_steps=schedule.sample_steps,
+                                       restart_file=f"../{STATE_AT_FRONT}")
+    started_from, earlier_grains = None, []
+    if start_from is not None:
+        facts = read_state_facts(start_from)
+        started_from = {"state": str(start_from), "step": int(facts["step"]),
+                        "time_s": float(facts["time_s"]), "front_m": float(facts["front_m"])}
+        (results.path / "dumps" / "vtk").mkdir(parents=True, exist_ok=True)
+        earlier_grains = _copy_earlier_records(Path(start_from).parent, results,
+                                               started_from["step"])
+    files = _write_flow_inputs(case, work, settled, ranks, front_state=front_state,
+                               from_state=start_from)
     for stale in (work / files.force_file, work / files.grains_file):
         if stale.exists():
             stale.unlink()
     flow = run_liggghts("in.flow", work, ranks=ranks, timeout_s=timeout_s)
-    schedule = flow_schedule(case)
-    dt = schedule.time_step_s
+    saved_state, state_facts = None, None
+    if front_state is not None:
+        match = None
+        for match in _STATE_MARKER.finditer(flow.screen_path.read_text(errors="replace")):
+            pass
+        if match is not None and (results.path / STATE_AT_FRONT).exists():
+            step = int(float(match.group(1)))
+            state_facts = {"step": step, "time_s": step * dt, "front_m": float(match.group(2)),
+                           "front_x_asked_m": float(save_state_at_front_m)}
+            results.write_json(STATE_FACTS, state_facts)
+            saved_state = results.path / STATE_AT_FRONT
     force_csv = None
     obstacle = solid_rectangle(case, "obstacle")
     if obstacle is not None:
@@ -328,7 +413,10 @@ def run_grain_flume(case, out_dir, ranks=None, cache_dir=None, timeout_s=None,
         force_csv = series.path
     grains = read_ave_time(work / files.grains_file)
     count_series = results.add_series("grains", ["count", "kinetic_energy_j"])
-    count_series.restore(grains.iloc[:, 1:4].to_numpy().tolist())
+    rows = grains.iloc[:, 1:4].to_numpy().tolist()
+    if rows and earlier_grains:
+        rows = [r for r in earlier_grains if r[0] < rows[0][0] - 0.5 * dt] + rows
+    count_series.restore(rows)
     results.flush_series()
     dump_paths = sorted((results.path / "dumps").glob("grains_*.txt"), key=_dump_step)
     snapshot_times = []
@@ -369,6 +457,7 @@ def run_grain_flume(case, out_dir, ranks=None, cache_dir=None, timeout_s=None,
                  "atom_steps_per_second": flow.atom_steps_per_second,
                  "warnings": list(flow.warnings), "command": list(flow.command)},
         "liggghts_version": flow.version,
+        "started_from": started_from, "state_at_front": state_facts,
         "total_wall_time_s": total_wall,
         "bridge_overhead_s": total_wall - liggghts_wall,
     }
@@ -377,4 +466,5 @@ def run_grain_flume(case, out_dir, ranks=None, cache_dir=None, timeout_s=None,
     atomic_write_text(results.path / "liggghts" / "settled_key.txt", settled.key + "\n")
     return GrainFlumeRun(results=results, mode=mode, settled=settled, flow_log=flow.screen_path,
                          force_csv=force_csv, grains_csv=count_series.path, dump_paths=dump_paths,
-                         snapshot_times_s=snapshot_times, record=record)
+                         snapshot_times_s=snapshot_times, record=record,
+                         saved_state=saved_state)

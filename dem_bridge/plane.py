@@ -37,10 +37,18 @@ Scene pieces (no mesh, no particle template, no insert/pack):
   size classes in seeded random order on a loose square lattice, settled by
   LIGGGHTS behind the closed gate like the 3D fill.
 
+Restart of the obstacle run (flow_deck's front_state and from_state): the run without
+the obstacle checks, every FrontState.check_steps, the largest x of a mobile grain's
+centre and writes a restart once it reaches FrontState.front_x_m (upstream of the
+wall's face); the obstacle run reads that restart, adds the wall's fixed grains and
+continues to the same end step. Up to the saved step the two runs are the same run:
+contact forces have no range, so a wall no grain has reached yet has acted on nothing.
+
 Only the avalanche (reservoir_mode = "finite") is built: the constant-head refill
 needs an insertion of new grains into the plane, not written yet.
 """
 import math
+from dataclasses import dataclass
 
 import numpy as np
 
@@ -58,6 +66,18 @@ FIXED_DENSITY_FACTOR = 1.0e6     # fixed grains: m_eff of a contact = the moving
 LATTICE_SPACING_FACTOR = 1.05    # loose fill lattice spacing [largest grain diameters]
 JITTER_DIAMETERS = 0.02          # random x offset of each lattice grain [d]
 WALL_CONTACT_MARKER = "FLUME_WALL_CONTACT"
+STATE_MARKER = "FLUME_STATE_SAVED"
+
+
+@dataclass(frozen=True)
+class FrontState:
+    """When a 2D flow run saves its state: once the largest x of a mobile grain's centre
+    reaches front_x_m [m], checked every check_steps [steps]; restart_file: where
+    (relative to the deck's folder)."""
+
+    front_x_m: float
+    check_steps: int
+    restart_file: str
 
 
 def is_plane(case):
@@ -322,6 +342,16 @@ def flow_include_text(case, chute_bed_positions):
     return fixed_include_text(case.material, pieces)
 
 
+def obstacle_include_text(case):
+    """The include of a run continued from a saved state: the obstacle's grains only."""
+    obstacle = obstacle_block(case)
+    if obstacle is None:
+        raise ValueError(f"case {case.name!r}: no obstacle (scene.obstacle_height_m) to add to "
+                         f"a saved state")
+    return fixed_include_text(case.material, [
+        ("obstacle", fixed_block_positions(obstacle, case.material.mean_diameter))])
+
+
 def obstacle_force_lines(case, obstacle, sample_steps, force_file):
     """The obstacle group (its fixed grains) and its force averaged per sample interval."""
 
@@ -343,11 +373,19 @@ def obstacle_force_lines(case, obstacle, sample_steps, force_file):
     ]
 
 
-def flow_deck(case, files, ranks=1):
+def flow_deck(case, files, ranks=1, front_state=None, from_state=None):
     """The flow deck of a 2D grain flume (text): from the settled restart, the chute's bed,
     gate and obstacle grains from files.bed_include, gravity tilted by the slope, the
     avalanche released at once (the gate has no closed part to open: the fill's closed
-    plane is simply not defined again). ranks split the run along x."""
+    plane is simply not defined again). ranks split the run along x.
+
+    front_state: a FrontState: the run writes its restart when its front reaches
+    front_state.front_x_m (and prints STATE_MARKER with the step and the front).
+    from_state: the restart file (relative to the deck's folder) of such a run: the
+    deck starts from it instead of the settled reservoir, files.bed_include then holds
+    the obstacle's grains only (the restart has the bed and the gate), and it runs up to
+    the same end step as a run from t = 0.
+    """
     from .geometry import flow_box
 
     check_plane_case(case)
@@ -359,8 +397,10 @@ def flow_deck(case, files, ranks=1):
     title = (f"Flow: avalanche at {number(scene.slope_deg)} deg, "
              f"{'obstacle ' + number(scene.obstacle_height) + ' m' if obstacle else 'no obstacle'}"
              f" (grains in one plane)")
+    if from_state is not None:
+        title += ", continued from a saved state"
     lines = header(title, "f f f", f"{int(ranks)} 1 1")
-    lines.append(f"read_restart {files.restart}")
+    lines.append(f"read_restart {files.restart if from_state is None else from_state}")
     lines += contact_lines(case)
     lines += [
         "# A run of 0 steps consumes the restart's per-atom data (contact history);",
@@ -390,8 +430,41 @@ def flow_deck(case, files, ranks=1):
             f"dump grains_vtk mobile custom/vtk {schedule.snapshot_steps} {files.vtk_pattern} "
             f"{DUMP_FIELDS}",
         ]
-    lines.append(f"run {schedule.total_steps}")
+    if front_state is not None:
+        lines += front_state_lines(front_state, schedule.total_steps)
+    if from_state is not None or front_state is not None:
+        lines.append(f"run {schedule.total_steps} upto")
+    else:
+        lines.append(f"run {schedule.total_steps}")
     return "\n".join(lines) + "\n"
+
+
+def front_state_lines(front_state, total_steps):
+    """The run in chunks of front_state.check_steps until the front (the largest x of a
+    mobile grain's centre) reaches front_state.front_x_m, then the restart; the deck's
+    last line (`run total_steps upto`) finishes the run either way."""
+    chunk = max(1, min(int(front_state.check_steps), int(total_steps)))
+    checks = total_steps // chunk
+    x_save = number(front_state.front_x_m)
+    return [
+        f"# Save the state once the front reaches x = {x_save} m (checked every {chunk} "
+        f"steps): the obstacle run starts from it.",
+        "variable front equal bound(mobile,xmax)",
+        f"variable state_check loop {checks}",
+        "label state_loop",
+        f"if \"${{front}} >= {x_save}\" then \"jump SELF state_save\"",
+        f"run {chunk}",
+        "next state_check",
+        "jump SELF state_loop",
+        "# reached only when the loop is exhausted (LIGGGHTS skips the jump after the last "
+        "next): no state",
+        "jump SELF state_done",
+        "label state_save",
+        f"write_restart {front_state.restart_file}",
+        "variable state_step equal step",
+        f"print \"{STATE_MARKER} step=${{state_step}} front=${{front}}\"",
+        "label state_done",
+    ]
 
 
 def chute_packing(case, cell, count):

@@ -130,11 +130,11 @@ def _options_for(case, args):
                         f"flume validate film / dambreak / collapse)")
     if case.solver == "dem":
         not_for = {"--spacing": args.spacing, "--impact-sound-speed": args.impact_sound_speed,
-                   "--threads": args.threads, "--restart-upstream": args.restart_upstream,
-                   "--resume": args.resume or None}
-        why = ("a grain case (material.kind = 'grain', run by LIGGGHTS from t = 0; its "
+                   "--threads": args.threads, "--resume": args.resume or None}
+        why = ("a grain case (material.kind = 'grain', run by LIGGGHTS; its "
                "resolution is the grain diameter); allowed for grains: --ranks, --slope, "
-               "--end-time, --seed(s), --obstacle-height")
+               "--end-time, --seed(s), --obstacle-height, --restart-upstream (2D), "
+               "--full-obstacle-run")
     else:
         not_for = {"--ranks": args.ranks}
         why = ("a mud case (material.kind = 'fluid', run by SPH); allowed for mud: --threads "
@@ -214,7 +214,7 @@ def _check_results_folder(case, out, args):
 
 def cmd_run(args):
     from cases import load_case
-    from comparison.runs.pair import RESTART_UPSTREAM_M, run_pair
+    from comparison.runs.pair import SOLVER_DEFAULT, run_pair
 
     case = load_case(args.case)
     _options_for(case, args)
@@ -239,7 +239,7 @@ def cmd_run(args):
     solver = make_solver(case, threads=args.threads, ranks=args.ranks,
                          allow_coarse=args.allow_coarse, progress=not args.quiet,
                          resume=args.resume)
-    restart_upstream = RESTART_UPSTREAM_M if args.restart_upstream is None \
+    restart_upstream = SOLVER_DEFAULT if args.restart_upstream is None \
         else args.restart_upstream
 
     def pair(c, folder):
@@ -499,7 +499,8 @@ def build_parser():
                      "big (many particles, much of the memory) that still fits")
     run.add_argument("--restart-upstream", type=float,
                      help="start the obstacle run from the undisturbed run's state when its "
-                     "front was this far [m] upstream of the obstacle (default 0.2)")
+                     "front was this far [m] upstream of the obstacle (default: mud 0.2, "
+                     "2D grains 0.01; 3D grains: from t = 0)")
     run.add_argument("--full-obstacle-run", action="store_true",
                      help="run the obstacle run from t = 0 instead")
     run.add_argument("--no-plateau-stop", action="store_true",

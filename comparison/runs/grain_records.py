@@ -72,11 +72,14 @@ def write_common_records(case, grain_run):
             series.append(float(t), {"pressure_pa": float(p)})
     results.flush_series()
     flow = record["flow"]
+    started = record.get("started_from")
     write_run_record(results.path, RunRecord(
         solver="dem", status="finished", reason="reached end_time",
         particle_spacing_m=d, sensor_thicknesses_m=(d,),
         simulated_time_s=record["flow_steps"] * record["time_step_s"],
-        steps=record["flow_steps"], wall_time_s=record["total_wall_time_s"],
+        steps=record["flow_steps"] - (started["step"] if started else 0),
+        wall_time_s=record["total_wall_time_s"],
         particle_steps_per_s=flow["atom_steps_per_second"],
-        particles=record["settled"]["grain_count"]))
+        particles=record["settled"]["grain_count"],
+        facts={"started_from": started} if started else {}))
     return results.path

@@ -8,9 +8,10 @@ The pair's logic is the pair runner's: the stop rule of each run (the plateau ru
 comparison.measurement.signals, for a solver that stops on a rule), and the restart:
 the two runs are the same until the front nears the obstacle position, so the obstacle
 run starts from the undisturbed run's state at the time its front was
-`restart_upstream_m` (0.2 m) upstream of the obstacle face, for a solver that declares
-restarts_from_state. Another solver (the grain flume) runs the obstacle run from t = 0;
-restart_upstream_m=None does so for every solver.
+`restart_upstream_m` upstream of the obstacle face, for a solver that declares
+restarts_from_state (the solver's Capabilities.restart_upstream_m, else
+RESTART_UPSTREAM_M, 0.2 m). A solver that saves no state runs the obstacle run from
+t = 0; restart_upstream_m=None does so for every solver.
 """
 import json
 import math
@@ -25,6 +26,7 @@ from comparison.measurement.signals import thickness_plateau_rule, wall_plateau_
 
 OBSTACLE_TO_FLOW_RATIO = 1.0 / 0.86  # H / h of the study's mud campaign
 RESTART_UPSTREAM_M = 0.2
+SOLVER_DEFAULT = "solver default"  # restart_upstream_m: the solver's declared distance
 
 
 def stop_rule_for(solver, case, stop_on_plateau=True):
@@ -41,17 +43,21 @@ def stop_rule_for(solver, case, stop_on_plateau=True):
 
 
 def run_pair(case, out_dir, solver, obstacle_height=None,
-             obstacle_to_flow_ratio=OBSTACLE_TO_FLOW_RATIO, restart_upstream_m=RESTART_UPSTREAM_M,
+             obstacle_to_flow_ratio=OBSTACLE_TO_FLOW_RATIO, restart_upstream_m=SOLVER_DEFAULT,
              stop_on_plateau=True):
     """Run the pair into out_dir/undisturbed and out_dir/obstacle; returns the summary of
     the obstacle run (also written to out_dir/summary.json). obstacle_height [m] skips
     the undisturbed run (and so the restart). restart_upstream_m [m]: start the obstacle
     run from the undisturbed state with the front this far upstream of the obstacle
-    (None: from t = 0). stop_on_plateau=False: every run to its end time."""
+    (None: from t = 0; SOLVER_DEFAULT: the solver's Capabilities.restart_upstream_m, or
+    RESTART_UPSTREAM_M where it declares none). stop_on_plateau=False: every run to its
+    end time."""
     out = Path(out_dir)
     undisturbed_dir = out / "undisturbed"
     flow = None
     state = None
+    if restart_upstream_m == SOLVER_DEFAULT:
+        restart_upstream_m = solver.capabilities.restart_upstream_m or RESTART_UPSTREAM_M
     if restart_upstream_m is not None and not restart_upstream_m > 0:
         raise CaseError(f"restart_upstream_m = {restart_upstream_m!r}: allowed: > 0 m or None")
     restart = restart_upstream_m is not None and solver.capabilities.restarts_from_state

@@ -11,6 +11,7 @@ from typing import Protocol
 
 from cases.flume_sensors import DEFAULT_SENSOR_THICKNESS_SPACINGS
 from cases.run_record import RunRecordError, read_run_record
+from dem_bridge import flume as grain_flume
 from dem_bridge.flume import run_grain_flume
 from sph.flume_run import STATE_AT_FRONT, run_flume
 
@@ -23,12 +24,14 @@ class Capabilities:
     an x and begin a run from such a state (the obstacle run from the undisturbed one);
     stops_on_rule: end a run when a handed stop rule holds; switches_sound_speed: an
     impact's speed of sound (sph.impact_sound_speed_m_s); seeds_realization: runs of one
-    case differing by a seed."""
+    case differing by a seed; restart_upstream_m [m]: how far upstream of the obstacle
+    face the pair saves this solver's state by default (None: the pair's own default)."""
 
     restarts_from_state: bool = False
     stops_on_rule: bool = False
     switches_sound_speed: bool = False
     seeds_realization: bool = False
+    restart_upstream_m: float | None = None
 
 
 @dataclass(frozen=True)
@@ -103,22 +106,46 @@ class SphSolver:
         return RunOutcome(Path(records.folder), records.saved_state)
 
 
+# Contact forces have no range: a state saved before any grain centre is within a few
+# diameters of the wall is exact for the obstacle run; 10 d of the 1 mm grains, not the
+# mud's 0.2 m (ahead of the quick campaign's gate), so the restart saves most of the run.
+GRAIN_RESTART_UPSTREAM_M = 0.01
+
+
 @dataclass
 class GrainSolver:
     """LIGGGHTS through the bridge (dem_bridge.flume.run_grain_flume), its records put
-    in the common layout (comparison.runs.grain_records). ranks: MPI ranks."""
+    in the common layout (comparison.runs.grain_records). ranks: MPI ranks. Restarts
+    from state in 2D (dem.dimension = 2); a 3D slab case saves none, so its obstacle
+    run starts from t = 0."""
 
     ranks: int | None = None
     skip_finished: bool = False
     cache_dir: Path | None = None
-    capabilities = Capabilities(seeds_realization=True)
+    capabilities = Capabilities(seeds_realization=True, restarts_from_state=True,
+                                restart_upstream_m=GRAIN_RESTART_UPSTREAM_M)
+
+    @staticmethod
+    def saved_state(folder):
+        """The state a run in folder saved at the front (None if it saved none)."""
+        path = Path(folder) / grain_flume.STATE_AT_FRONT
+        facts = Path(folder) / grain_flume.STATE_FACTS
+        return path if path.exists() and facts.exists() else None
 
     def run(self, case, out_dir, stop_rule=None, save_state_at_front_m=None, start_from=None):
-        if not (self.skip_finished and finished_run(case, out_dir)):
-            options = {} if self.cache_dir is None else {"cache_dir": self.cache_dir}
-            write_common_records(case, run_grain_flume(case, out_dir, ranks=self.ranks,
-                                                       **options))
-        return RunOutcome(Path(out_dir))
+        plane = case.dem.dimension == 2
+        save = save_state_at_front_m if plane else None
+        if self.skip_finished and finished_run(case, out_dir):
+            return RunOutcome(Path(out_dir), self.saved_state(out_dir) if save is not None
+                              else None)
+        options = {} if self.cache_dir is None else {"cache_dir": self.cache_dir}
+        if save is not None:
+            options["save_state_at_front_m"] = save
+        if start_from is not None:
+            options["start_from"] = start_from
+        grain_run = run_grain_flume(case, out_dir, ranks=self.ranks, **options)
+        write_common_records(case, grain_run)
+        return RunOutcome(Path(out_dir), grain_run.saved_state)
 
 
 def make_solver(case, threads=None, ranks=None, allow_coarse=False, progress=True,

@@ -1,8 +1,10 @@
 """The grain pair through the same pair runner and measurement code as the mud flume."""
 import dataclasses
+import json
 import math
 
 import numpy as np
+import pandas as pd
 import pytest
 
 from comparison.runs.pair import OBSTACLE_TO_FLOW_RATIO, run_pair
@@ -45,3 +47,67 @@ def test_tiny_grain_pair_gives_a_summary_from_the_common_records(make_tiny, tmp_
     for run in ("undisturbed", "obstacle"):
         assert (tmp_path / run / "sensors" / "front.csv").exists()
         assert (tmp_path / run / "sensors" / "probe.csv").exists()
+
+
+def _dump_at(folder, step):
+    from dem_bridge.readers import read_dump
+    atoms = read_dump(folder / "dumps" / f"grains_{step}.txt")[-1].atoms
+    return atoms.sort_values("id").reset_index(drop=True)
+
+
+def test_tiny_2d_pair_starts_the_obstacle_run_from_the_saved_state(make_tiny_plane, tmp_path):
+    """The 2D obstacle run continues the undisturbed run from its state before the front
+    reached the wall: the same grains in the same places a snapshot later (no grain has
+    reached the wall yet), and then the wall reads the flow's force."""
+    from comparison.runs.solvers import GRAIN_RESTART_UPSTREAM_M
+    from dem_bridge.flume import STATE_FACTS, read_state_facts
+
+    case = make_tiny_plane(obstacle_height=None, end_time=0.25)
+    case = case.replace(run=dataclasses.replace(case.run, snapshot_interval=0.005))
+    solver = GrainSolver(cache_dir=tmp_path / "cache")
+    assert solver.capabilities.restarts_from_state
+    summary = run_pair(case, tmp_path, solver)
+    undisturbed, obstacle = tmp_path / "undisturbed", tmp_path / "obstacle"
+    state = GrainSolver.saved_state(undisturbed)
+    assert state is not None and (undisturbed / STATE_FACTS).exists()
+    facts = read_state_facts(state)
+    x_save = case.scene.obstacle_position - GRAIN_RESTART_UPSTREAM_M
+    # saved at the first check (every sample interval) with the leading grain past x_save,
+    # so within one sample's travel of it
+    dt = json.loads((undisturbed / "dem_run.json").read_text())["time_step_s"]
+    assert x_save <= facts["front_m"] < case.scene.obstacle_position - case.material.mean_diameter
+    assert 0.0 < facts["time_s"] < case.run.end_time
+    assert facts["time_s"] == pytest.approx(facts["step"] * dt)
+    record = json.loads((obstacle / "run.json").read_text())
+    assert record["started_from"]["time_s"] == pytest.approx(facts["time_s"])
+    assert summary["started_from_s"] == pytest.approx(facts["time_s"])
+    # the obstacle run did only the steps after the state
+    total = json.loads((undisturbed / "dem_run.json").read_text())["flow_steps"]
+    assert record["steps"] == total - facts["step"]
+    # a snapshot after the state: the two runs are the same run still (round-off only)
+    snapshot = json.loads((obstacle / "dem_run.json").read_text())["snapshot_steps"]
+    after = (facts["step"] // snapshot + 1) * snapshot
+    before, later = _dump_at(undisturbed, after), _dump_at(obstacle, after)
+    assert list(before["id"]) == list(later["id"])
+    d = case.material.mean_diameter
+    for axis in ("x", "z"):
+        assert np.max(np.abs(before[axis] - later[axis])) < 1e-3 * d
+    # the copied records cover the whole run, as a run from t = 0
+    front = pd.read_csv(obstacle / "sensors" / "front.csv")
+    assert front["time_s"].min() == pytest.approx(0.0, abs=1e-12)
+    grains = pd.read_csv(obstacle / "sensors" / "grains.csv")
+    assert grains["time_s"].min() < facts["time_s"] < grains["time_s"].max()
+    # the wall reads the flow's force, after the state's time
+    force = pd.read_csv(obstacle / "sensors" / "obstacle_force.csv")
+    assert force["time_s"].min() >= facts["time_s"] - 1e-12
+    assert summary["p_max_pa"]["global"] > 0.0
+    assert summary["impact_time_s"] > facts["time_s"]
+
+
+def test_a_3d_slab_case_refuses_a_flow_state(make_tiny, tmp_path):
+    """Saving or starting from a flow state is built for grains in one plane only."""
+    from cases import CaseError
+    from dem_bridge.flume import run_grain_flume
+
+    with pytest.raises(CaseError, match="dem.dimension = 2"):
+        run_grain_flume(make_tiny(obstacle_height=None), tmp_path, save_state_at_front_m=0.02)
