@@ -564,7 +564,8 @@ def build_parser():
     calibrate.add_argument("--end-time", type=float, default=0.6,
                            help="simulated time of each run [s] (a stopped layer ends sooner)")
     calibrate.add_argument("--length", type=float, default=20, help="cell length [d]")
-    calibrate.add_argument("--width", type=float, default=4.0, help="cell width [d]")
+    calibrate.add_argument("--width", type=float, default=4.0, help="cell width [d] (3D "
+                           "cases; a 2D case's cells hold grains in one plane)")
     calibrate.add_argument("--jobs", type=int, default=1, help="runs at once (one core each)")
     calibrate.add_argument("--out", help="results folder (default: results/CASE_calibration); "
                            "runs already measured there are reused")

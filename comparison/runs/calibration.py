@@ -47,6 +47,13 @@ and fits the two laws of the material:
   the runs showed: from above the highest stopping angle to the steepest
   quasi-steady flow.
 
+- 2D (the case's dem.dimension = 2): the cells hold grains in one plane
+  (dem_bridge.chute, dem_bridge.plane); phi, h and so I are taken over the flow width
+  W = one mean diameter (dem_bridge.width), the convention the flume runs' summaries
+  use, so the fitted I0 belongs to the I they report (on phi_A, the plane's area
+  fraction, the same I would be sqrt(3/2) smaller for one grain size). --width does not
+  apply.
+
 Written to the output folder (atomically): calibration.json (what was run,
 every run's measurements, both fits, the range), runs.csv (one row per run),
 and with store=True the fit goes into the case file's [material] table.
@@ -149,8 +156,11 @@ def run_calibration(case, out_dir, slopes_deg=DEFAULT_SLOPES_DEG, depths_d=DEFAU
         work = out / "runs" / f"slope{slope:g}_depth{depth:g}d"
         cells.append((_keep_stored_seed(cell, work), work))
     atom_steps = sum(chute_cost(case, c) for c, _ in cells)
+    d = case.material.mean_diameter
+    # a 2D cell has no width to choose: its W is the flow-width convention's
+    width_d = cells[0][0].width / d if cells else width_d
     progress(f"calibration: {len(cells)} periodic chute runs ({len(slopes_deg)} slopes x "
-             f"{len(depths_d)} depths), cell {length_d:g} d x {width_d:g} d, {end_time_s:g} s "
+             f"{len(depths_d)} depths), {_cell_text(case, length_d, width_d)}, {end_time_s:g} s "
              f"each at most, about {atom_steps:.3g} atom-steps ({jobs} at once)")
     measurements = [None] * len(cells)
 
@@ -164,7 +174,8 @@ def run_calibration(case, out_dir, slopes_deg=DEFAULT_SLOPES_DEG, depths_d=DEFAU
             progress(_run_line(m, case.material.mean_diameter))
     return fit_calibration(case, measurements, out, record={
         "slopes_deg": list(slopes_deg), "depths_d": list(depths_d), "end_time_s": end_time_s,
-        "cell_length_d": length_d, "cell_width_d": width_d, "jobs": jobs,
+        "dimension": case.dem.dimension, "cell_length_d": length_d,
+        "cell_width_d": round(width_d, 6), "jobs": jobs,
         "planned_atom_steps": atom_steps, "wall_time_s": time.perf_counter() - started})
 
 
@@ -203,6 +214,7 @@ def refit_calibration(case, out_dir, progress=print):
     record = {"slopes_deg": sorted({c.slope_deg for c in cells}),
               "depths_d": sorted({round(c.depth / d, 6) for c in cells}),
               "end_time_s": max(c.end_time for c in cells),
+              "dimension": cells[0].dimension,
               "cell_length_d": round(cells[0].length / d, 6),
               "cell_width_d": round(cells[0].width / d, 6),
               "runs": len(measurements), "refit": True,
@@ -212,6 +224,13 @@ def refit_calibration(case, out_dir, progress=print):
     calibration.record["notes"] = notes + calibration.record["notes"]
     write_calibration(calibration, case, out)
     return calibration
+
+
+def _cell_text(case, length_d, width_d):
+    if case.dem.dimension == 2:
+        return (f"cell {length_d:g} d long, grains in one plane (per-width quantities over "
+                f"W = {width_d:g} d)")
+    return f"cell {length_d:g} d x {width_d:g} d"
 
 
 def _run_line(m, grain_diameter):
@@ -361,9 +380,14 @@ def calibration_comment(calibration, case):
 
     r = calibration.record
     runs = len(calibration.measurements)
+    if r.get("dimension") == 2:
+        cells = (f"2D cells {r.get('cell_length_d', '?')} d long (grains in one plane; phi "
+                 f"and I over the flow width W = {r.get('cell_width_d', '?')} d)")
+    else:
+        cells = f"cells {r.get('cell_length_d', '?')} d x {r.get('cell_width_d', '?')} d"
     text = [f"Measured with `flume calibrate` ({time.strftime('%Y-%m-%d')}): {runs} periodic "
-            f"chute runs, cells {r.get('cell_length_d', '?')} d x {r.get('cell_width_d', '?')} "
-            f"d, slopes {r.get('slopes_deg')} deg, layer depths {r.get('depths_d')} d (not "
+            f"chute runs, {cells}, slopes {r.get('slopes_deg')} deg, layer depths "
+            f"{r.get('depths_d')} d (not "
             f"every pair), {r.get('end_time_s')} s each or until stopped, one LIGGGHTS rank "
             f"each; runs and fits in calibration.json.",
             "mu(I): mu = tan(theta) - a/(g cos theta) against I = (5/2) Fr d/(h sqrt(phi)) "
