@@ -378,13 +378,15 @@ def cmd_calibrate(args):
     progress = (lambda text: None) if args.quiet else print
     if args.refit:
         from comparison.runs.calibration import refit_calibration
-        calibration = refit_calibration(case, out, progress=progress)
+        calibration = refit_calibration(case, out, progress=progress,
+                                        mu_min_depth_d=args.mu_min_depth)
     else:
         from comparison.runs.calibration import DEFAULT_DEPTHS_D, DEFAULT_SLOPES_DEG
         calibration = run_calibration(case, out, slopes_deg=args.slopes or DEFAULT_SLOPES_DEG,
                                       depths_d=args.depths or DEFAULT_DEPTHS_D,
                                       end_time_s=args.end_time, length_d=args.length,
-                                      width_d=args.width, jobs=args.jobs, progress=progress)
+                                      width_d=args.width, jobs=args.jobs, progress=progress,
+                                      mu_min_depth_d=args.mu_min_depth)
     summary = calibration_summary(calibration, case)
     print(f"results folder: {out}")
     for note in calibration.record.get("notes", []):
@@ -567,6 +569,9 @@ def build_parser():
     calibrate.add_argument("--width", type=float, default=4.0, help="cell width [d] (3D "
                            "cases; a 2D case's cells hold grains in one plane)")
     calibrate.add_argument("--jobs", type=int, default=1, help="runs at once (one core each)")
+    calibrate.add_argument("--mu-min-depth", type=float, default=0.0, metavar="D",
+                           help="fit mu(I) to the flows of layers at least D grain diameters "
+                           "deep only (default 0: every depth; h_stop uses every run)")
     calibrate.add_argument("--out", help="results folder (default: results/CASE_calibration); "
                            "runs already measured there are reused")
     calibrate.add_argument("--store", action="store_true", help="write the fit into the case "

@@ -69,6 +69,7 @@ SPECIAL_RANGES = {
     "--seed": (int, 0, True),
     "--impact-sound-speed": (float, 0.0, True),  # 0: one c throughout
     "--order": (float, 0.0, False),
+    "--mu-min-depth": (float, 0.0, True),  # 0: mu(I) from every depth
 }
 
 

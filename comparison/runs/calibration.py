@@ -135,13 +135,14 @@ def _run_one(case, cell, work, timeout_s):
 
 def run_calibration(case, out_dir, slopes_deg=DEFAULT_SLOPES_DEG, depths_d=DEFAULT_DEPTHS_D,
                     end_time_s=DEFAULT_END_TIME_S, length_d=DEFAULT_LENGTH_D,
-                    width_d=DEFAULT_WIDTH_D, jobs=1, timeout_s=None, progress=print):
+                    width_d=DEFAULT_WIDTH_D, jobs=1, timeout_s=None, progress=print,
+                    mu_min_depth_d=0.0):
     """Run the chute cells (every slope x depth) and fit; write out_dir/calibration.json.
 
     slopes_deg [deg], depths_d [grain diameters], end_time_s [s] of each run,
     length_d, width_d: cell size [grain diameters]; jobs: runs at once (each on
     one core). A run already finished in out_dir with the same deck is not run
-    again, only measured again (by the current code).
+    again, only measured again (by the current code). mu_min_depth_d: fit_calibration's.
     """
 
     find_liggghts(1)
@@ -176,11 +177,13 @@ def run_calibration(case, out_dir, slopes_deg=DEFAULT_SLOPES_DEG, depths_d=DEFAU
         "slopes_deg": list(slopes_deg), "depths_d": list(depths_d), "end_time_s": end_time_s,
         "dimension": case.dem.dimension, "cell_length_d": length_d,
         "cell_width_d": round(width_d, 6), "jobs": jobs,
-        "planned_atom_steps": atom_steps, "wall_time_s": time.perf_counter() - started})
+        "planned_atom_steps": atom_steps, "wall_time_s": time.perf_counter() - started},
+        mu_min_depth_d=mu_min_depth_d)
 
 
-def refit_calibration(case, out_dir, progress=print):
-    """Measure again (current code) every finished run in out_dir/runs and fit them all.
+def refit_calibration(case, out_dir, progress=print, mu_min_depth_d=0.0):
+    """Measure again (current code) every finished run in out_dir/runs and fit them all
+    (mu_min_depth_d: fit_calibration's).
 
     Runs whose deck differs from what the current code writes for their cell are
     left out and listed in the record's notes. Nothing is run. Returns a Calibration.
@@ -220,7 +223,8 @@ def refit_calibration(case, out_dir, progress=print):
               "runs": len(measurements), "refit": True,
               "liggghts_wall_time_s": sum(m.wall_time_s for m in measurements),
               "wall_time_s": time.perf_counter() - started}
-    calibration = fit_calibration(case, measurements, out, record=record)
+    calibration = fit_calibration(case, measurements, out, record=record,
+                                  mu_min_depth_d=mu_min_depth_d)
     calibration.record["notes"] = notes + calibration.record["notes"]
     write_calibration(calibration, case, out)
     return calibration
@@ -267,14 +271,22 @@ def _cell_dict(cell):
     return {k: float(v) if isinstance(v, float) else v for k, v in vars(cell).items()}
 
 
-def fit_calibration(case, measurements, out_dir=None, record=None):
+def fit_calibration(case, measurements, out_dir=None, record=None, mu_min_depth_d=0.0):
     """Both fits and the slope range from measurements; writes calibration.json and
-    runs.csv into out_dir when given. Returns a Calibration."""
+    runs.csv into out_dir when given. mu_min_depth_d [grain diameters]: the mu(I) fit
+    takes the quasi-steady flows of layers at least this deep only (a layer within a few
+    h_stop of stopping flows slower than the local mu(I) says; 0: every depth); the
+    h_stop fit takes every run. Returns a Calibration."""
     d = case.material.mean_diameter
     flowing = [m for m in measurements if m.state == "flowing" and m.inertial_number > 0]
     steady = [m for m in flowing if quasi_steady(m)]
     notes = [f"mu(I): {len(steady)} of {len(flowing)} flowing runs quasi-steady (|a| / (g cos "
              f"theta) <= {MAX_FRICTION_CORRECTION:g}); the others left out"]
+    if mu_min_depth_d > 0:
+        deep = [m for m in steady if m.depth_target_m >= mu_min_depth_d * d * (1 - 1e-9)]
+        notes.append(f"mu(I): {len(deep)} of those {len(steady)} from layers at least "
+                     f"{mu_min_depth_d:g} d deep; the thinner ones left out")
+        steady = deep
     brackets = stop_brackets(measurements)
     usable = [b for b in brackets if "tan_stop" in b]
     h_fit = None
@@ -305,6 +317,7 @@ def fit_calibration(case, measurements, out_dir=None, record=None):
                               brackets=brackets, slope_range_deg=slope_range,
                               record=dict(record or {}),
                               mu_of_i_free=free_fit, mu_of_i_held=held_fit)
+    calibration.record["mu_of_i_min_depth_d"] = float(mu_min_depth_d)
     calibration.record["notes"] = notes
     if out_dir is not None:
         write_calibration(calibration, case, out_dir)

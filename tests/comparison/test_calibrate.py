@@ -223,3 +223,26 @@ def test_mu_of_i_with_theta_min_held_recovers_the_rest_and_is_chosen_when_needed
     assert chosen is held and "undetermined" in why
     chosen, why = choose_mu_of_i(held, None)
     assert chosen is held and why == ""
+
+
+def test_mu_of_i_from_deep_layers_only_leaves_the_thin_flows_out():
+    """Thin layers flowing slower than mu(I) says (a biased I) spoil the fit; with
+    mu_min_depth_d above their depth the deep layers recover the law, and the h_stop
+    brackets still use every depth."""
+    case = cases.load_case("grain_flume")
+    runs = []
+    for depth, bias in ((3.0, 0.4), (12.0, 1.0), (16.0, 1.0)):
+        runs += [measurement(slope, depth, "stopped") for slope in (14.0, 16.0)]
+        for slope in np.arange(22.0, 31.0, 1.0):
+            inertial = 0.05 + 0.08 * (slope - 22.0)
+            mu = float(friction_mu_of_i(inertial, *TRUE_MU))
+            runs.append(measurement(float(slope), depth, "flowing", inertial=bias * inertial,
+                                    mu=mu))
+    every = fit_calibration(case, runs)
+    deep = fit_calibration(case, runs, mu_min_depth_d=10.0)
+    assert deep.mu_of_i.points == every.mu_of_i.points - 9
+    assert deep.mu_of_i.theta_min_deg.value == pytest.approx(TRUE_MU[0], abs=1e-3)
+    assert deep.mu_of_i.inertial_number_0.value == pytest.approx(TRUE_MU[2], rel=1e-3)
+    assert every.mu_of_i.rms_residual > 10 * deep.mu_of_i.rms_residual
+    assert len([b for b in deep.brackets if "tan_stop" in b]) == 3
+    assert deep.record["mu_of_i_min_depth_d"] == 10.0
