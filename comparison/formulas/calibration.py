@@ -221,14 +221,23 @@ def campaign_slope_range(mu_fit, brackets, steady_runs, max_sigma_deg=MAX_THETA_
     """((low, high) [deg] or None, basis text): the grain campaign's slope range.
 
     With both ends of the mu(I) law determined (sigmas <= max_sigma_deg):
-    recommended_slope_range. Otherwise from what the runs showed directly: from the
-    whole degree above the highest stopping angle of the bracketed depths (a layer
-    of the flume's thickness flows there) to the steepest slope with a quasi-steady
-    flow in the cells (above it the layers accelerate)."""
+    recommended_slope_range, its upper end no steeper than the steepest quasi-steady
+    flow in the cells (a law that saturates slowly, theta_max far above the flows,
+    maps the source's 32 deg onto slopes where every layer accelerates). Otherwise
+    from what the runs showed directly: from the whole degree above the highest
+    stopping angle of the bracketed depths (a layer of the flume's thickness flows
+    there) to the steepest slope with a quasi-steady flow in the cells (above it the
+    layers accelerate)."""
     if (mu_fit is not None and mu_fit.theta_min_deg.sigma <= max_sigma_deg
             and mu_fit.theta_max_deg.sigma <= max_sigma_deg):
-        return recommended_slope_range(mu_fit), ("the source's 16-32 deg at the same place "
-                                                 "relative to the fitted mu(I) law")
+        low, high = recommended_slope_range(mu_fit)
+        basis = "the source's 16-32 deg at the same place relative to the fitted mu(I) law"
+        steepest = max((m.slope_deg for m in steady_runs), default=None)
+        if steepest is not None and low < steepest < high:
+            basis += (f" ({low:.1f} to {high:.1f} deg), its upper end cut at the steepest "
+                      f"quasi-steady flow, {steepest:g} deg")
+            high = float(steepest)
+        return (low, high), basis
     stops = [math.degrees(math.atan(b["tan_stop"])) for b in brackets if "tan_stop" in b]
     if not stops or not steady_runs:
         return None, "not enough stopped and quasi-steady runs to choose a range"

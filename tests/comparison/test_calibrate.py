@@ -10,9 +10,9 @@ import pytest
 
 import cases
 from cases.case_file_edit import CALIBRATION_BEGIN, store_in_case_file
-from comparison.formulas.calibration import (FitValue, MuOfIFit, choose_mu_of_i, fit_h_stop,
-                                             fit_mu_of_i, recommended_slope_range,
-                                             stop_brackets)
+from comparison.formulas.calibration import (FitValue, MuOfIFit, campaign_slope_range,
+                                             choose_mu_of_i, fit_h_stop, fit_mu_of_i,
+                                             recommended_slope_range, stop_brackets)
 from comparison.measurement.chute import ChuteMeasurement, measure_chute
 from comparison.runs.calibration import Calibration, fit_calibration, material_fields
 from comparison.formulas.dimensionless import friction_mu_of_i
@@ -246,3 +246,25 @@ def test_mu_of_i_from_deep_layers_only_leaves_the_thin_flows_out():
     assert every.mu_of_i.rms_residual > 10 * deep.mu_of_i.rms_residual
     assert len([b for b in deep.brackets if "tan_stop" in b]) == 3
     assert deep.record["mu_of_i_min_depth_d"] == 10.0
+
+
+def test_campaign_range_stops_at_the_steepest_quasi_steady_flow():
+    """A law whose theta_max lies far above the flows maps the source's 32 deg onto slopes
+    where every layer accelerates: the range ends at the steepest quasi-steady flow."""
+    def value(v):
+        return FitValue(v, 0.5)
+    fit = MuOfIFit(theta_min_deg=value(14.5), theta_max_deg=value(33.8),
+                   inertial_number_0=value(0.55), points=10, rms_residual=0.01, covariance=[])
+    low, high = recommended_slope_range(fit)
+    assert high > 40.0
+    steady = [measurement(slope, 10, "flowing") for slope in (22.0, 26.0, 28.0)]
+    (low_cut, high_cut), basis = campaign_slope_range(fit, [], steady)
+    assert low_cut == pytest.approx(low) and high_cut == 28.0
+    assert "28 deg" in basis
+    # a law whose mapped range lies inside the flows is kept as it is
+    source = MuOfIFit(theta_min_deg=value(14.0), theta_max_deg=value(24.0),
+                      inertial_number_0=value(0.3), points=10, rms_residual=0.01,
+                      covariance=[])
+    steep = [measurement(slope, 10, "flowing") for slope in (20.0, 34.0)]
+    (low_s, high_s), _ = campaign_slope_range(source, [], steep)
+    assert (low_s, high_s) == pytest.approx((16.0, 32.0), abs=1e-3)
