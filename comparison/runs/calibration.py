@@ -216,7 +216,7 @@ def refit_calibration(case, out_dir, progress=print, mu_min_depth_d=0.0):
         progress(_run_line(m, d))
     record = {"slopes_deg": sorted({c.slope_deg for c in cells}),
               "depths_d": sorted({round(c.depth / d, 6) for c in cells}),
-              "end_time_s": max(c.end_time for c in cells),
+              "end_time_s": _one_or_all(sorted({c.end_time for c in cells})),
               "dimension": cells[0].dimension,
               "cell_length_d": round(cells[0].length / d, 6),
               "cell_width_d": round(cells[0].width / d, 6),
@@ -235,6 +235,11 @@ def _cell_text(case, length_d, width_d):
         return (f"cell {length_d:g} d long, grains in one plane (per-width quantities over "
                 f"W = {width_d:g} d)")
     return f"cell {length_d:g} d x {width_d:g} d"
+
+
+def _one_or_all(values):
+    """The one value of a list, or the list when the runs differ (end times of a refit)."""
+    return values[0] if len(values) == 1 else values
 
 
 def _run_line(m, grain_diameter):
