@@ -10,8 +10,9 @@ the two runs are the same until the front nears the obstacle position, so the ob
 run starts from the undisturbed run's state at the time its front was
 `restart_upstream_m` upstream of the obstacle face, for a solver that declares
 restarts_from_state (the solver's Capabilities.restart_upstream_m, else
-RESTART_UPSTREAM_M, 0.2 m). A solver that saves no state runs the obstacle run from
-t = 0; restart_upstream_m=None does so for every solver.
+RESTART_UPSTREAM_M, 0.2 m; the grain solver declares it when asked, GrainSolver.restart).
+A solver that saves no state runs the obstacle run from t = 0; restart_upstream_m=None
+does so for every solver.
 """
 import json
 import math

@@ -115,15 +115,23 @@ GRAIN_RESTART_UPSTREAM_M = 0.01
 @dataclass
 class GrainSolver:
     """LIGGGHTS through the bridge (dem_bridge.flume.run_grain_flume), its records put
-    in the common layout (comparison.runs.grain_records). ranks: MPI ranks. Restarts
-    from state in 2D (dem.dimension = 2); a 3D slab case saves none, so its obstacle
-    run starts from t = 0."""
+    in the common layout (comparison.runs.grain_records). ranks: MPI ranks. restart:
+    declare restarts_from_state, so that the pair starts a 2D obstacle run from the
+    undisturbed run's state (a 3D slab case saves none: its obstacle run starts from
+    t = 0)."""
 
     ranks: int | None = None
     skip_finished: bool = False
     cache_dir: Path | None = None
-    capabilities = Capabilities(seeds_realization=True, restarts_from_state=True,
-                                restart_upstream_m=GRAIN_RESTART_UPSTREAM_M)
+    # Off unless asked: on the quick campaign's 25.5 deg grain case (5 seeds each) h, u
+    # and L_DZ agreed with the pairs from t = 0, P_max came out 20 % higher (2.4 standard
+    # errors); a larger ensemble has to settle it first.
+    restart: bool = False
+
+    @property
+    def capabilities(self):
+        return Capabilities(seeds_realization=True, restarts_from_state=self.restart,
+                            restart_upstream_m=GRAIN_RESTART_UPSTREAM_M)
 
     @staticmethod
     def saved_state(folder):
@@ -149,10 +157,12 @@ class GrainSolver:
 
 
 def make_solver(case, threads=None, ranks=None, allow_coarse=False, progress=True,
-                resume=False, skip_finished=False, sensor_thickness_spacings=()):
-    """The solver of the case's kind (SphSolver or GrainSolver), with these options."""
+                resume=False, skip_finished=False, sensor_thickness_spacings=(),
+                grain_restart=False):
+    """The solver of the case's kind (SphSolver or GrainSolver), with these options
+    (grain_restart: GrainSolver's restart)."""
     if case.solver == "sph":
         return SphSolver(threads=threads, allow_coarse=allow_coarse, progress=progress,
                          resume=resume, skip_finished=skip_finished,
                          sensor_thickness_spacings=tuple(sensor_thickness_spacings))
-    return GrainSolver(ranks=ranks, skip_finished=skip_finished)
+    return GrainSolver(ranks=ranks, skip_finished=skip_finished, restart=grain_restart)
