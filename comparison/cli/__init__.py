@@ -130,11 +130,11 @@ def _options_for(case, args):
                         f"flume validate film / dambreak / collapse)")
     if case.solver == "dem":
         not_for = {"--spacing": args.spacing, "--impact-sound-speed": args.impact_sound_speed,
-                   "--threads": args.threads, "--restart-upstream": args.restart_upstream,
-                   "--resume": args.resume or None}
-        why = ("a grain case (material.kind = 'grain', run by LIGGGHTS from t = 0; its "
+                   "--threads": args.threads, "--resume": args.resume or None}
+        why = ("a grain case (material.kind = 'grain', run by LIGGGHTS; its "
                "resolution is the grain diameter); allowed for grains: --ranks, --slope, "
-               "--end-time, --seed(s), --obstacle-height")
+               "--end-time, --seed(s), --obstacle-height, --restart-upstream (2D), "
+               "--full-obstacle-run")
     else:
         not_for = {"--ranks": args.ranks}
         why = ("a mud case (material.kind = 'fluid', run by SPH); allowed for mud: --threads "
@@ -214,7 +214,7 @@ def _check_results_folder(case, out, args):
 
 def cmd_run(args):
     from cases import load_case
-    from comparison.runs.pair import RESTART_UPSTREAM_M, run_pair
+    from comparison.runs.pair import SOLVER_DEFAULT, run_pair
 
     case = load_case(args.case)
     _options_for(case, args)
@@ -238,8 +238,8 @@ def cmd_run(args):
     from comparison.runs.solvers import make_solver
     solver = make_solver(case, threads=args.threads, ranks=args.ranks,
                          allow_coarse=args.allow_coarse, progress=not args.quiet,
-                         resume=args.resume)
-    restart_upstream = RESTART_UPSTREAM_M if args.restart_upstream is None \
+                         resume=args.resume, grain_restart=args.restart_upstream is not None)
+    restart_upstream = SOLVER_DEFAULT if args.restart_upstream is None \
         else args.restart_upstream
 
     def pair(c, folder):
@@ -378,13 +378,15 @@ def cmd_calibrate(args):
     progress = (lambda text: None) if args.quiet else print
     if args.refit:
         from comparison.runs.calibration import refit_calibration
-        calibration = refit_calibration(case, out, progress=progress)
+        calibration = refit_calibration(case, out, progress=progress,
+                                        mu_min_depth_d=args.mu_min_depth)
     else:
         from comparison.runs.calibration import DEFAULT_DEPTHS_D, DEFAULT_SLOPES_DEG
         calibration = run_calibration(case, out, slopes_deg=args.slopes or DEFAULT_SLOPES_DEG,
                                       depths_d=args.depths or DEFAULT_DEPTHS_D,
                                       end_time_s=args.end_time, length_d=args.length,
-                                      width_d=args.width, jobs=args.jobs, progress=progress)
+                                      width_d=args.width, jobs=args.jobs, progress=progress,
+                                      mu_min_depth_d=args.mu_min_depth)
     summary = calibration_summary(calibration, case)
     print(f"results folder: {out}")
     for note in calibration.record.get("notes", []):
@@ -499,7 +501,8 @@ def build_parser():
                      "big (many particles, much of the memory) that still fits")
     run.add_argument("--restart-upstream", type=float,
                      help="start the obstacle run from the undisturbed run's state when its "
-                     "front was this far [m] upstream of the obstacle (default 0.2)")
+                     "front was this far [m] upstream of the obstacle (mud: default 0.2; "
+                     "2D grains: only when given, e.g. 0.01; 3D grains: from t = 0)")
     run.add_argument("--full-obstacle-run", action="store_true",
                      help="run the obstacle run from t = 0 instead")
     run.add_argument("--no-plateau-stop", action="store_true",
@@ -563,8 +566,12 @@ def build_parser():
     calibrate.add_argument("--end-time", type=float, default=0.6,
                            help="simulated time of each run [s] (a stopped layer ends sooner)")
     calibrate.add_argument("--length", type=float, default=20, help="cell length [d]")
-    calibrate.add_argument("--width", type=float, default=4.0, help="cell width [d]")
+    calibrate.add_argument("--width", type=float, default=4.0, help="cell width [d] (3D "
+                           "cases; a 2D case's cells hold grains in one plane)")
     calibrate.add_argument("--jobs", type=int, default=1, help="runs at once (one core each)")
+    calibrate.add_argument("--mu-min-depth", type=float, default=0.0, metavar="D",
+                           help="fit mu(I) to the flows of layers at least D grain diameters "
+                           "deep only (default 0: every depth; h_stop uses every run)")
     calibrate.add_argument("--out", help="results folder (default: results/CASE_calibration); "
                            "runs already measured there are reused")
     calibrate.add_argument("--store", action="store_true", help="write the fit into the case "

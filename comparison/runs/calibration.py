@@ -47,6 +47,13 @@ and fits the two laws of the material:
   the runs showed: from above the highest stopping angle to the steepest
   quasi-steady flow.
 
+- 2D (the case's dem.dimension = 2): the cells hold grains in one plane
+  (dem_bridge.chute, dem_bridge.plane); phi, h and so I are taken over the flow width
+  W = one mean diameter (dem_bridge.width), the convention the flume runs' summaries
+  use, so the fitted I0 belongs to the I they report (on phi_A, the plane's area
+  fraction, the same I would be sqrt(3/2) smaller for one grain size). --width does not
+  apply.
+
 Written to the output folder (atomically): calibration.json (what was run,
 every run's measurements, both fits, the range), runs.csv (one row per run),
 and with store=True the fit goes into the case file's [material] table.
@@ -128,13 +135,14 @@ def _run_one(case, cell, work, timeout_s):
 
 def run_calibration(case, out_dir, slopes_deg=DEFAULT_SLOPES_DEG, depths_d=DEFAULT_DEPTHS_D,
                     end_time_s=DEFAULT_END_TIME_S, length_d=DEFAULT_LENGTH_D,
-                    width_d=DEFAULT_WIDTH_D, jobs=1, timeout_s=None, progress=print):
+                    width_d=DEFAULT_WIDTH_D, jobs=1, timeout_s=None, progress=print,
+                    mu_min_depth_d=0.0):
     """Run the chute cells (every slope x depth) and fit; write out_dir/calibration.json.
 
     slopes_deg [deg], depths_d [grain diameters], end_time_s [s] of each run,
     length_d, width_d: cell size [grain diameters]; jobs: runs at once (each on
     one core). A run already finished in out_dir with the same deck is not run
-    again, only measured again (by the current code).
+    again, only measured again (by the current code). mu_min_depth_d: fit_calibration's.
     """
 
     find_liggghts(1)
@@ -149,8 +157,11 @@ def run_calibration(case, out_dir, slopes_deg=DEFAULT_SLOPES_DEG, depths_d=DEFAU
         work = out / "runs" / f"slope{slope:g}_depth{depth:g}d"
         cells.append((_keep_stored_seed(cell, work), work))
     atom_steps = sum(chute_cost(case, c) for c, _ in cells)
+    d = case.material.mean_diameter
+    # a 2D cell has no width to choose: its W is the flow-width convention's
+    width_d = cells[0][0].width / d if cells else width_d
     progress(f"calibration: {len(cells)} periodic chute runs ({len(slopes_deg)} slopes x "
-             f"{len(depths_d)} depths), cell {length_d:g} d x {width_d:g} d, {end_time_s:g} s "
+             f"{len(depths_d)} depths), {_cell_text(case, length_d, width_d)}, {end_time_s:g} s "
              f"each at most, about {atom_steps:.3g} atom-steps ({jobs} at once)")
     measurements = [None] * len(cells)
 
@@ -164,12 +175,15 @@ def run_calibration(case, out_dir, slopes_deg=DEFAULT_SLOPES_DEG, depths_d=DEFAU
             progress(_run_line(m, case.material.mean_diameter))
     return fit_calibration(case, measurements, out, record={
         "slopes_deg": list(slopes_deg), "depths_d": list(depths_d), "end_time_s": end_time_s,
-        "cell_length_d": length_d, "cell_width_d": width_d, "jobs": jobs,
-        "planned_atom_steps": atom_steps, "wall_time_s": time.perf_counter() - started})
+        "dimension": case.dem.dimension, "cell_length_d": length_d,
+        "cell_width_d": round(width_d, 6), "jobs": jobs,
+        "planned_atom_steps": atom_steps, "wall_time_s": time.perf_counter() - started},
+        mu_min_depth_d=mu_min_depth_d)
 
 
-def refit_calibration(case, out_dir, progress=print):
-    """Measure again (current code) every finished run in out_dir/runs and fit them all.
+def refit_calibration(case, out_dir, progress=print, mu_min_depth_d=0.0):
+    """Measure again (current code) every finished run in out_dir/runs and fit them all
+    (mu_min_depth_d: fit_calibration's).
 
     Runs whose deck differs from what the current code writes for their cell are
     left out and listed in the record's notes. Nothing is run. Returns a Calibration.
@@ -202,16 +216,30 @@ def refit_calibration(case, out_dir, progress=print):
         progress(_run_line(m, d))
     record = {"slopes_deg": sorted({c.slope_deg for c in cells}),
               "depths_d": sorted({round(c.depth / d, 6) for c in cells}),
-              "end_time_s": max(c.end_time for c in cells),
+              "end_time_s": _one_or_all(sorted({c.end_time for c in cells})),
+              "dimension": cells[0].dimension,
               "cell_length_d": round(cells[0].length / d, 6),
               "cell_width_d": round(cells[0].width / d, 6),
               "runs": len(measurements), "refit": True,
               "liggghts_wall_time_s": sum(m.wall_time_s for m in measurements),
               "wall_time_s": time.perf_counter() - started}
-    calibration = fit_calibration(case, measurements, out, record=record)
+    calibration = fit_calibration(case, measurements, out, record=record,
+                                  mu_min_depth_d=mu_min_depth_d)
     calibration.record["notes"] = notes + calibration.record["notes"]
     write_calibration(calibration, case, out)
     return calibration
+
+
+def _cell_text(case, length_d, width_d):
+    if case.dem.dimension == 2:
+        return (f"cell {length_d:g} d long, grains in one plane (per-width quantities over "
+                f"W = {width_d:g} d)")
+    return f"cell {length_d:g} d x {width_d:g} d"
+
+
+def _one_or_all(values):
+    """The one value of a list, or the list when the runs differ (end times of a refit)."""
+    return values[0] if len(values) == 1 else values
 
 
 def _run_line(m, grain_diameter):
@@ -248,14 +276,22 @@ def _cell_dict(cell):
     return {k: float(v) if isinstance(v, float) else v for k, v in vars(cell).items()}
 
 
-def fit_calibration(case, measurements, out_dir=None, record=None):
+def fit_calibration(case, measurements, out_dir=None, record=None, mu_min_depth_d=0.0):
     """Both fits and the slope range from measurements; writes calibration.json and
-    runs.csv into out_dir when given. Returns a Calibration."""
+    runs.csv into out_dir when given. mu_min_depth_d [grain diameters]: the mu(I) fit
+    takes the quasi-steady flows of layers at least this deep only (a layer within a few
+    h_stop of stopping flows slower than the local mu(I) says; 0: every depth); the
+    h_stop fit takes every run. Returns a Calibration."""
     d = case.material.mean_diameter
     flowing = [m for m in measurements if m.state == "flowing" and m.inertial_number > 0]
     steady = [m for m in flowing if quasi_steady(m)]
     notes = [f"mu(I): {len(steady)} of {len(flowing)} flowing runs quasi-steady (|a| / (g cos "
              f"theta) <= {MAX_FRICTION_CORRECTION:g}); the others left out"]
+    if mu_min_depth_d > 0:
+        deep = [m for m in steady if m.depth_target_m >= mu_min_depth_d * d * (1 - 1e-9)]
+        notes.append(f"mu(I): {len(deep)} of those {len(steady)} from layers at least "
+                     f"{mu_min_depth_d:g} d deep; the thinner ones left out")
+        steady = deep
     brackets = stop_brackets(measurements)
     usable = [b for b in brackets if "tan_stop" in b]
     h_fit = None
@@ -286,6 +322,7 @@ def fit_calibration(case, measurements, out_dir=None, record=None):
                               brackets=brackets, slope_range_deg=slope_range,
                               record=dict(record or {}),
                               mu_of_i_free=free_fit, mu_of_i_held=held_fit)
+    calibration.record["mu_of_i_min_depth_d"] = float(mu_min_depth_d)
     calibration.record["notes"] = notes
     if out_dir is not None:
         write_calibration(calibration, case, out_dir)
@@ -361,9 +398,14 @@ def calibration_comment(calibration, case):
 
     r = calibration.record
     runs = len(calibration.measurements)
+    if r.get("dimension") == 2:
+        cells = (f"2D cells {r.get('cell_length_d', '?')} d long (grains in one plane; phi "
+                 f"and I over the flow width W = {r.get('cell_width_d', '?')} d)")
+    else:
+        cells = f"cells {r.get('cell_length_d', '?')} d x {r.get('cell_width_d', '?')} d"
     text = [f"Measured with `flume calibrate` ({time.strftime('%Y-%m-%d')}): {runs} periodic "
-            f"chute runs, cells {r.get('cell_length_d', '?')} d x {r.get('cell_width_d', '?')} "
-            f"d, slopes {r.get('slopes_deg')} deg, layer depths {r.get('depths_d')} d (not "
+            f"chute runs, {cells}, slopes {r.get('slopes_deg')} deg, layer depths "
+            f"{r.get('depths_d')} d (not "
             f"every pair), {r.get('end_time_s')} s each or until stopped, one LIGGGHTS rank "
             f"each; runs and fits in calibration.json.",
             "mu(I): mu = tan(theta) - a/(g cos theta) against I = (5/2) Fr d/(h sqrt(phi)) "
