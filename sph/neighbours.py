@@ -60,10 +60,15 @@ def bin_particles(x, z, x_min, z_min, cell_dx, cell_dz, nx, nz, period):
 
 
 @numba.njit(cache=True, inline="always")
-def _scan_cells(i, x, z, r2max, cell, cell_start, order, nx, nz, period, neighbours, slot, write):
-    """Count (write=False) or store (write=True, from `slot`) the neighbours of i."""
-    cx = cell[i] // nz
-    cz = cell[i] % nz
+def _scan_columns(i, xi, zi, cx, cz, x_sorted, z_sorted, order, cell_start, nx, nz, r2max,
+                  period, neighbours, slot, write):
+    """Count (write=False) or store (write=True, from `slot`) the neighbours of i.
+
+    Cells are numbered cx * nz + cz, so the three cells (cx', cz - 1 .. cz + 1) of one
+    cell column are one contiguous run of the cell-sorted coordinates: three runs, read
+    in order, instead of nine cells reached through the sort permutation."""
+    z_low = max(cz - 1, 0)
+    z_high = min(cz + 1, nz - 1)
     found = 0
     for ox in range(-1, 2):
         ncx = cx + ox
@@ -73,18 +78,13 @@ def _scan_cells(i, x, z, r2max, cell, cell_start, order, nx, nz, period, neighbo
             ncx = ncx % nx
         elif ncx < 0 or ncx >= nx:
             continue
-        for oz in range(-1, 2):
-            ncz = cz + oz
-            if ncz < 0 or ncz >= nz:
-                continue
-            c = ncx * nz + ncz
-            for k in range(cell_start[c], cell_start[c + 1]):
+        column = ncx * nz
+        for k in range(cell_start[column + z_low], cell_start[column + z_high + 1]):
+            dx = minimum_image(xi - x_sorted[k], period)
+            dz = zi - z_sorted[k]
+            if dx * dx + dz * dz < r2max:
                 j = order[k]
-                if j == i:
-                    continue
-                dx = minimum_image(x[i] - x[j], period)
-                dz = z[i] - z[j]
-                if dx * dx + dz * dz < r2max:
+                if j != i:
                     if write:
                         neighbours[slot + found] = j
                     found += 1
@@ -102,18 +102,24 @@ def build_verlet_list(x, z, radius, x_min, z_min, x_max, z_max, period):
     n = x.shape[0]
     nx, nz, cell_dx, cell_dz = cell_grid(x_min, x_max, z_min, z_max, radius, period)
     cell_start, order, cell = bin_particles(x, z, x_min, z_min, cell_dx, cell_dz, nx, nz, period)
+    x_sorted = np.empty(n)
+    z_sorted = np.empty(n)
+    for k in numba.prange(n):
+        x_sorted[k] = x[order[k]]
+        z_sorted[k] = z[order[k]]
     r2max = radius * radius
     start = np.zeros(n + 1, dtype=np.int64)
     empty = np.empty(0, dtype=np.int32)
     for i in numba.prange(n):
-        start[i + 1] = _scan_cells(i, x, z, r2max, cell, cell_start, order, nx, nz, period,
-                                   empty, 0, False)
+        start[i + 1] = _scan_columns(i, x[i], z[i], cell[i] // nz, cell[i] % nz, x_sorted,
+                                     z_sorted, order, cell_start, nx, nz, r2max, period, empty,
+                                     0, False)
     for i in range(n):
         start[i + 1] += start[i]
     neighbours = np.empty(start[n], dtype=np.int32)
     for i in numba.prange(n):
-        _scan_cells(i, x, z, r2max, cell, cell_start, order, nx, nz, period, neighbours,
-                    start[i], True)
+        _scan_columns(i, x[i], z[i], cell[i] // nz, cell[i] % nz, x_sorted, z_sorted, order,
+                      cell_start, nx, nz, r2max, period, neighbours, start[i], True)
     return start, neighbours
 
 
