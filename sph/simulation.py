@@ -149,9 +149,11 @@ class Simulation:
                 self.results.series[sensor.name].append(t, sensor.sample(view, t))
         if self.snapshots is not None and self.snapshots.due(t):
             view = view or model.view()
+            # the arrays are reordered by cell as the run goes: the id names each particle
             self.results.write_snapshot(self.snapshot_index, t, {
                 "x": view.x, "z": view.z, "u": view.u, "w": view.w, "pressure": view.pressure,
-                "density": view.density, "viscosity": view.viscosity})
+                "density": view.density, "viscosity": view.viscosity,
+                "particle_id": model.ids[model.pa.fluid_idx]})
             self.snapshot_index += 1
         return view
 
