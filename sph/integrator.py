@@ -19,7 +19,7 @@ from .interactions import (DIFFUSION_RENORMALISED, FLUID, equation_of_state, ext
                            extrapolate_boundary_stress, filter_density, momentum_and_continuity,
                            renormalised_density_gradient, strain_rate_and_stress,
                            time_step_limits)
-from .neighbours import build_verlet_list, max_displacement_sq
+from .neighbours import build_pair_list, max_displacement_sq
 from .ordering import sort_by_cell
 from .shifting import (SHIFT_FICKIAN_TAYLOR, SHIFT_OFF, apply_shift, concentration_gradient,
                        shift_displacements)
@@ -91,9 +91,10 @@ def evaluate_rates(pa, prm, nbr_start, nbr, pair_factor):
 
 @numba.njit(cache=True)
 def rebuild_list(pa, prm):
-    """New Verlet list at the current positions; the displacement reference is reset."""
-    start, nbr = build_verlet_list(pa.x, pa.z, prm.list_radius, prm.box_x_min, prm.box_z_min,
-                                   prm.box_x_max, prm.box_z_max, prm.period)
+    """New Verlet list at the current positions (a wall particle lists only fluid: its
+    sweeps read nothing else); the displacement reference is reset."""
+    start, nbr = build_pair_list(pa.x, pa.z, pa.kind, FLUID, prm.list_radius, prm.box_x_min,
+                                 prm.box_z_min, prm.box_x_max, prm.box_z_max, prm.period)
     pa.x_ref[:] = pa.x
     pa.z_ref[:] = pa.z
     return start, nbr, np.zeros(nbr.shape[0], dtype=np.float64)

@@ -2,7 +2,8 @@
 
 Particles are binned into square cells no smaller than the list radius
 (support + skin); the list of each particle holds every particle within that
-radius (itself excluded), periodic in x when asked. The list stays valid while
+radius (itself excluded), periodic in x when asked; in the model's list
+(build_pair_list) a wall particle holds only the fluid ones, all its sweeps read. The list stays valid while
 no particle has moved more than half the skin since it was built, so it is
 rebuilt only every few tens of steps.
 """
@@ -60,9 +61,10 @@ def bin_particles(x, z, x_min, z_min, cell_dx, cell_dz, nx, nz, period):
 
 
 @numba.njit(cache=True, inline="always")
-def _scan_columns(i, xi, zi, cx, cz, x_sorted, z_sorted, order, cell_start, nx, nz, r2max,
-                  period, neighbours, slot, write):
-    """Count (write=False) or store (write=True, from `slot`) the neighbours of i.
+def _scan_columns(i, xi, zi, cx, cz, x_sorted, z_sorted, kind_sorted, only_kind, order,
+                  cell_start, nx, nz, r2max, period, neighbours, slot, write):
+    """Count (write=False) or store (write=True, from `slot`) the neighbours of i, only
+    those of kind `only_kind` when it is >= 0.
 
     Cells are numbered cx * nz + cz, so the three cells (cx', cz - 1 .. cz + 1) of one
     cell column are one contiguous run of the cell-sorted coordinates: three runs, read
@@ -80,6 +82,8 @@ def _scan_columns(i, xi, zi, cx, cz, x_sorted, z_sorted, order, cell_start, nx, 
             continue
         column = ncx * nz
         for k in range(cell_start[column + z_low], cell_start[column + z_high + 1]):
+            if only_kind >= 0 and kind_sorted[k] != only_kind:
+                continue
             dx = minimum_image(xi - x_sorted[k], period)
             dz = zi - z_sorted[k]
             if dx * dx + dz * dz < r2max:
@@ -92,8 +96,10 @@ def _scan_columns(i, xi, zi, cx, cz, x_sorted, z_sorted, order, cell_start, nx, 
 
 
 @numba.njit(cache=True, parallel=True)
-def build_verlet_list(x, z, radius, x_min, z_min, x_max, z_max, period):
-    """Verlet list within `radius` [m]: (start[n+1], neighbours[m]) in CSR form.
+def build_pair_list(x, z, kind, fluid_kind, radius, x_min, z_min, x_max, z_max, period):
+    """Verlet list within `radius` [m]: (start[n+1], neighbours[m]) in CSR form; a
+    particle of kind `fluid_kind` lists every particle in range, any other (a wall
+    particle) only those of kind `fluid_kind`, all that a wall's sweeps read.
 
     For periodic x, (x_min, x_max) must span exactly one period. Neighbour order
     is deterministic (cell order, then index order within a cell), so repeated
@@ -104,23 +110,35 @@ def build_verlet_list(x, z, radius, x_min, z_min, x_max, z_max, period):
     cell_start, order, cell = bin_particles(x, z, x_min, z_min, cell_dx, cell_dz, nx, nz, period)
     x_sorted = np.empty(n)
     z_sorted = np.empty(n)
+    kind_sorted = np.empty(n, dtype=kind.dtype)
     for k in numba.prange(n):
         x_sorted[k] = x[order[k]]
         z_sorted[k] = z[order[k]]
+        kind_sorted[k] = kind[order[k]]
     r2max = radius * radius
     start = np.zeros(n + 1, dtype=np.int64)
     empty = np.empty(0, dtype=np.int32)
     for i in numba.prange(n):
+        only_kind = -1 if kind[i] == fluid_kind else fluid_kind
         start[i + 1] = _scan_columns(i, x[i], z[i], cell[i] // nz, cell[i] % nz, x_sorted,
-                                     z_sorted, order, cell_start, nx, nz, r2max, period, empty,
-                                     0, False)
+                                     z_sorted, kind_sorted, only_kind, order, cell_start, nx,
+                                     nz, r2max, period, empty, 0, False)
     for i in range(n):
         start[i + 1] += start[i]
     neighbours = np.empty(start[n], dtype=np.int32)
     for i in numba.prange(n):
-        _scan_columns(i, x[i], z[i], cell[i] // nz, cell[i] % nz, x_sorted, z_sorted, order,
-                      cell_start, nx, nz, r2max, period, neighbours, start[i], True)
+        only_kind = -1 if kind[i] == fluid_kind else fluid_kind
+        _scan_columns(i, x[i], z[i], cell[i] // nz, cell[i] % nz, x_sorted, z_sorted,
+                      kind_sorted, only_kind, order, cell_start, nx, nz, r2max, period,
+                      neighbours, start[i], True)
     return start, neighbours
+
+
+@numba.njit(cache=True)
+def build_verlet_list(x, z, radius, x_min, z_min, x_max, z_max, period):
+    """Verlet list of every pair within `radius` [m] (build_pair_list, all of one kind)."""
+    return build_pair_list(x, z, np.zeros(x.shape[0], dtype=np.int8), 0, radius, x_min, z_min,
+                           x_max, z_max, period)
 
 
 @numba.njit(cache=True, parallel=True)

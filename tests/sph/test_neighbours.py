@@ -2,7 +2,8 @@
 import numpy as np
 import pytest
 
-from sph.neighbours import build_verlet_list, cell_grid, max_displacement_sq, minimum_image
+from sph.neighbours import (build_pair_list, build_verlet_list, cell_grid, max_displacement_sq,
+                            minimum_image)
 
 pytestmark = pytest.mark.unit
 
@@ -141,3 +142,28 @@ def test_max_displacement_sq_uses_minimum_image():
     assert max_displacement_sq(x, z, x_ref, z_ref, 1.0) == pytest.approx(0.03**2 + 0.04**2,
                                                                          rel=1e-9)
     assert max_displacement_sq(x, z, x_ref, z_ref, 0.0) == pytest.approx(0.97**2, rel=1e-12)
+
+
+@pytest.mark.parametrize("period", [0.0, 1.0])
+def test_wall_particles_list_only_fluid_in_the_same_order(period):
+    rng = np.random.default_rng(11)
+    n, radius = 500, 0.08
+    x = rng.uniform(0.0, 1.0, n)
+    z = rng.uniform(0.0, 0.5, n)
+    kind = (rng.uniform(size=n) < 0.3).astype(np.int8)  # 0 fluid, 1 wall
+    start, nbr = build_pair_list(x, z, kind, 0, radius, 0.0, 0.0, 1.0, 0.5, period)
+    all_start, all_nbr = build_verlet_list(x, z, radius, 0.0, 0.0, 1.0, 0.5, period)
+    expected = brute_force(x, z, radius, period)
+    walls_with_fluid = 0
+    for i in range(n):
+        row = nbr[start[i]:start[i + 1]]
+        every = all_nbr[all_start[i]:all_start[i + 1]]
+        if kind[i] == 0:
+            assert np.array_equal(row, every)
+            assert set(row.tolist()) == expected[i]
+        else:
+            # the all-pairs row with the walls left out, order kept
+            assert np.array_equal(row, every[kind[every] == 0])
+            assert set(row.tolist()) == {j for j in expected[i] if kind[j] == 0}
+            walls_with_fluid += row.size > 0
+    assert walls_with_fluid > 50 and start[-1] < all_start[-1]
