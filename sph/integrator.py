@@ -57,8 +57,24 @@ COUNTER = {name: k for k, name in enumerate(COUNTER_NAMES)}  # index of each, by
 
 
 @numba.njit(cache=True)
+def density_gradient_scratch(pa, prm):
+    """Arrays for the renormalised density gradients [kg/m^4] that evaluate_rates_into
+    fills: one entry per particle for that diffusion form, none otherwise."""
+    n_grad = pa.x.shape[0] if prm.diffusion_form == DIFFUSION_RENORMALISED else 0
+    return np.zeros(n_grad), np.zeros(n_grad)
+
+
+@numba.njit(cache=True)
 def evaluate_rates(pa, prm, nbr_start, nbr, pair_factor):
     """All rates at the current positions, velocities and densities (see interactions)."""
+    grad_rho_x, grad_rho_z = density_gradient_scratch(pa, prm)
+    evaluate_rates_into(pa, prm, nbr_start, nbr, pair_factor, grad_rho_x, grad_rho_z)
+
+
+@numba.njit(cache=True)
+def evaluate_rates_into(pa, prm, nbr_start, nbr, pair_factor, grad_rho_x, grad_rho_z):
+    """evaluate_rates with the density-gradient arrays given (density_gradient_scratch),
+    so that the step loop allocates nothing per step."""
     equation_of_state(pa.rho, pa.p, pa.fluid_idx, prm.rho0, prm.c)
     extrapolate_boundary_flow(pa.x, pa.z, pa.u, pa.w, pa.rho, pa.p, pa.kind, pa.normal_x,
                               pa.normal_z, pa.slip, nbr_start, nbr, pa.boundary_idx, prm.h,
@@ -73,9 +89,7 @@ def evaluate_rates(pa, prm, nbr_start, nbr, pair_factor):
                                 prm.period, pa.shepard_sum, pa.tau_xx, pa.tau_zz, pa.tau_xz,
                                 pa.viscosity, prm.kernel)
     # Antuono et al.'s renormalised density gradients, only for that diffusion form
-    n_grad = pa.x.shape[0] if prm.diffusion_form == DIFFUSION_RENORMALISED else 0
-    grad_rho_x, grad_rho_z = np.zeros(n_grad), np.zeros(n_grad)
-    if n_grad:
+    if grad_rho_x.shape[0]:
         renormalised_density_gradient(pa.x, pa.z, pa.rho, pa.mass, pa.kind, nbr_start, nbr,
                                       pa.fluid_idx, prm.period, pair_factor, grad_rho_x,
                                       grad_rho_z)
@@ -225,6 +239,7 @@ def advance(pa, prm, nbr_start, nbr, pair_factor, time, dt, t_end, max_steps, st
     grad_x, grad_z = np.zeros(n_shift), np.zeros(n_shift)
     divergence, shift_x, shift_z = np.zeros(n_shift), np.zeros(n_shift), np.zeros(n_shift)
     rho_grad_x, rho_grad_z = np.zeros(n_shift), np.zeros(n_shift)
+    density_grad_x, density_grad_z = density_gradient_scratch(pa, prm)
     while time < t_end:
         if steps_here >= max_steps:
             return time, dt, step_count, STATUS_MAX_STEPS, -1, nbr_start, nbr, pair_factor
@@ -239,7 +254,8 @@ def advance(pa, prm, nbr_start, nbr, pair_factor, time, dt, t_end, max_steps, st
                 builds_at_reorder[0] = counters[5]
             nbr_start, nbr, pair_factor = rebuild_list(pa, prm)
             counters[5] += 1
-        evaluate_rates(pa, prm, nbr_start, nbr, pair_factor)
+        evaluate_rates_into(pa, prm, nbr_start, nbr, pair_factor, density_grad_x,
+                            density_grad_z)
         _correct(pa, step)
         step_count += 1
         steps_here += 1
