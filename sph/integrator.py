@@ -15,12 +15,12 @@ import math
 import numba
 import numpy as np
 
-from .interactions import (DIFFUSION_RENORMALISED, FLUID, equation_of_state, extrapolate_boundary_flow,
+from .interactions import (DIFFUSION_RENORMALISED, FLUID, equation_of_state,
+                           extrapolate_boundary_flow,
                            extrapolate_boundary_stress, filter_density, momentum_and_continuity,
                            renormalised_density_gradient, strain_rate_and_stress,
                            time_step_limits)
 from .neighbours import build_pair_list, max_displacement_sq
-from .ordering import sort_by_cell
 from .shifting import (SHIFT_FICKIAN_TAYLOR, SHIFT_OFF, apply_shift, concentration_gradient,
                        shift_displacements)
 
@@ -42,10 +42,6 @@ Parameters = collections.namedtuple("Parameters", [
     "diffusion_form", "viscosity_form"])
 
 FILTER_NONE, FILTER_SHEPARD, FILTER_MEAN = 0, 1, 2
-
-# list builds between two sorts of the particle arrays by cell (sph.ordering); a sort
-# costs a few percent of a build, and the order decays little over a few builds
-REORDER_EVERY_LIST_BUILDS = 20
 
 STATUS_OK, STATUS_NOT_FINITE, STATUS_DT_COLLAPSE, STATUS_MAX_STEPS = 0, 1, 2, 3
 STATUS_NAMES = ("ok", "non-finite value", "time-step collapse", "step limit")
@@ -221,16 +217,12 @@ def filter_due(step_count, period_steps, time_before, time_after, interval_s):
 
 @numba.njit(cache=True)
 def advance(pa, prm, nbr_start, nbr, pair_factor, time, dt, t_end, max_steps, step_count,
-            counters, ids, builds_at_reorder, reorder_every):
+            counters):
     """Step from `time` to `t_end` [s] (the last step shortened to land on it).
 
     Returns (time, dt_next, step_count, status, bad_particle, nbr_start, nbr,
     pair_factor); status is one of STATUS_*. `step_count` is the run's total,
     which schedules the density filter; counters accumulate COUNTER_NAMES.
-    At a list rebuild at least `reorder_every` builds (0: never) after the one in
-    builds_at_reorder[0], the particles and `ids` are sorted by cell first
-    (sph.ordering) and builds_at_reorder[0] is updated; bad_particle is an index of
-    the arrays as they are on return.
     """
     half_skin_sq = (0.5 * (prm.list_radius - 2.0 * prm.h)) ** 2
     steps_here = 0
@@ -249,9 +241,6 @@ def advance(pa, prm, nbr_start, nbr, pair_factor, time, dt, t_end, max_steps, st
             step = t_end - time
         _predict(pa, prm, step)
         if max_displacement_sq(pa.x, pa.z, pa.x_ref, pa.z_ref, prm.period) > half_skin_sq:
-            if reorder_every > 0 and counters[5] - builds_at_reorder[0] >= reorder_every:
-                sort_by_cell(pa, prm, ids, FLUID)
-                builds_at_reorder[0] = counters[5]
             nbr_start, nbr, pair_factor = rebuild_list(pa, prm)
             counters[5] += 1
         evaluate_rates_into(pa, prm, nbr_start, nbr, pair_factor, density_grad_x,

@@ -16,9 +16,9 @@ from cases import CaseError
 from cases.sensors import ParticleView
 
 from . import defaults
-from .integrator import (COUNTER_NAMES, FILTER_MEAN, FILTER_NONE, FILTER_SHEPARD,
-                         REORDER_EVERY_LIST_BUILDS, STATUS_NAMES, STATUS_OK, Parameters,
-                         Particles, advance, evaluate_rates, next_time_step, rebuild_list)
+from .integrator import (COUNTER_NAMES, FILTER_MEAN, FILTER_NONE, FILTER_SHEPARD, STATUS_NAMES,
+                         STATUS_OK, Parameters, Particles, advance, evaluate_rates, next_time_step,
+                         rebuild_list)
 from .interactions import BOUNDARY, DIFFUSION_FORMS, FLUID, LIMIT_NAMES, VISCOSITY_FORMS
 from .kernel import KERNEL_KINDS, KERNEL_SUPPORT, kernel_numpy, kernel_w
 from .neighbours import spatial_order
@@ -109,7 +109,6 @@ class Model:
         self.inserted_mass = 0.0
         self.removed_mass = 0.0
         self.builds_at_reorder = 0
-        self.reorder_every = REORDER_EVERY_LIST_BUILDS
         self.threads = 1 if particles.x.size < SERIAL_BELOW_PARTICLES else numba.get_num_threads()
         self._rebuild()
         evaluate_rates(self.pa, self.prm, self.nbr_start, self.nbr, self.pair_factor)
@@ -253,14 +252,11 @@ class Model:
 
     def advance_to(self, t_end, max_steps=2**62):
         """Advance to simulated time t_end [s]; raise BlowUp if the state goes bad."""
-        builds_at_reorder = np.array([self.builds_at_reorder], dtype=np.int64)
         with numba_threads(self.threads):
             (self.time_s, self.dt, self.step_count, status, bad, self.nbr_start, self.nbr,
              self.pair_factor) = advance(self.pa, self.prm, self.nbr_start, self.nbr,
                                          self.pair_factor, self.time_s, self.dt, t_end, max_steps,
-                                         self.step_count, self.counters, self.ids,
-                                         builds_at_reorder, self.reorder_every)
-        self.builds_at_reorder = int(builds_at_reorder[0])
+                                         self.step_count, self.counters)
         fluid = self.pa.fluid_idx
         if fluid.size:
             deviation = float(np.max(np.abs(self.pa.rho[fluid] - self.prm.rho0))) / self.prm.rho0

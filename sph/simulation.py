@@ -19,6 +19,8 @@ from cases.sensors import Schedule
 from .integrator import COUNTER
 from .model import BlowUp
 
+REORDER_EVERY_LIST_BUILDS = 20
+
 
 @dataclass
 class SteadyCriterion:
@@ -238,6 +240,9 @@ class Simulation:
                     i = int(penetrating[0])
                     raise BlowUp("particle through a wall", model.step_count, model.time_s,
                                  int(model.ids[i]), (model.pa.x[i], model.pa.z[i]))
+                if model.counters[COUNTER["list_builds"]] - model.builds_at_reorder >= REORDER_EVERY_LIST_BUILDS:
+                    model.reorder()
+                    model.builds_at_reorder = int(model.counters[COUNTER["list_builds"]])
                 wall = time.time() - started
                 bar.n = model.time_s
                 bar.set_postfix_str(f"{model.step_count} steps, "
