@@ -15,11 +15,12 @@ import math
 import numba
 import numpy as np
 
-from .interactions import (DIFFUSION_RENORMALISED, equation_of_state, extrapolate_boundary_flow,
+from .interactions import (DIFFUSION_RENORMALISED, FLUID, equation_of_state,
+                           extrapolate_boundary_flow,
                            extrapolate_boundary_stress, filter_density, momentum_and_continuity,
                            renormalised_density_gradient, strain_rate_and_stress,
                            time_step_limits)
-from .neighbours import build_verlet_list, max_displacement_sq
+from .neighbours import build_pair_list, max_displacement_sq
 from .shifting import (SHIFT_FICKIAN_TAYLOR, SHIFT_OFF, apply_shift, concentration_gradient,
                        shift_displacements)
 
@@ -52,8 +53,24 @@ COUNTER = {name: k for k, name in enumerate(COUNTER_NAMES)}  # index of each, by
 
 
 @numba.njit(cache=True)
+def density_gradient_scratch(pa, prm):
+    """Arrays for the renormalised density gradients [kg/m^4] that evaluate_rates_into
+    fills: one entry per particle for that diffusion form, none otherwise."""
+    n_grad = pa.x.shape[0] if prm.diffusion_form == DIFFUSION_RENORMALISED else 0
+    return np.zeros(n_grad), np.zeros(n_grad)
+
+
+@numba.njit(cache=True)
 def evaluate_rates(pa, prm, nbr_start, nbr, pair_factor):
     """All rates at the current positions, velocities and densities (see interactions)."""
+    grad_rho_x, grad_rho_z = density_gradient_scratch(pa, prm)
+    evaluate_rates_into(pa, prm, nbr_start, nbr, pair_factor, grad_rho_x, grad_rho_z)
+
+
+@numba.njit(cache=True)
+def evaluate_rates_into(pa, prm, nbr_start, nbr, pair_factor, grad_rho_x, grad_rho_z):
+    """evaluate_rates with the density-gradient arrays given (density_gradient_scratch),
+    so that the step loop allocates nothing per step."""
     equation_of_state(pa.rho, pa.p, pa.fluid_idx, prm.rho0, prm.c)
     extrapolate_boundary_flow(pa.x, pa.z, pa.u, pa.w, pa.rho, pa.p, pa.kind, pa.normal_x,
                               pa.normal_z, pa.slip, nbr_start, nbr, pa.boundary_idx, prm.h,
@@ -68,9 +85,7 @@ def evaluate_rates(pa, prm, nbr_start, nbr, pair_factor):
                                 prm.period, pa.shepard_sum, pa.tau_xx, pa.tau_zz, pa.tau_xz,
                                 pa.viscosity, prm.kernel)
     # Antuono et al.'s renormalised density gradients, only for that diffusion form
-    n_grad = pa.x.shape[0] if prm.diffusion_form == DIFFUSION_RENORMALISED else 0
-    grad_rho_x, grad_rho_z = np.zeros(n_grad), np.zeros(n_grad)
-    if n_grad:
+    if grad_rho_x.shape[0]:
         renormalised_density_gradient(pa.x, pa.z, pa.rho, pa.mass, pa.kind, nbr_start, nbr,
                                       pa.fluid_idx, prm.period, pair_factor, grad_rho_x,
                                       grad_rho_z)
@@ -87,9 +102,10 @@ def evaluate_rates(pa, prm, nbr_start, nbr, pair_factor):
 
 @numba.njit(cache=True)
 def rebuild_list(pa, prm):
-    """New Verlet list at the current positions; the displacement reference is reset."""
-    start, nbr = build_verlet_list(pa.x, pa.z, prm.list_radius, prm.box_x_min, prm.box_z_min,
-                                   prm.box_x_max, prm.box_z_max, prm.period)
+    """New Verlet list at the current positions (a wall particle lists only fluid: its
+    sweeps read nothing else); the displacement reference is reset."""
+    start, nbr = build_pair_list(pa.x, pa.z, pa.kind, FLUID, prm.list_radius, prm.box_x_min,
+                                 prm.box_z_min, prm.box_x_max, prm.box_z_max, prm.period)
     pa.x_ref[:] = pa.x
     pa.z_ref[:] = pa.z
     return start, nbr, np.zeros(nbr.shape[0], dtype=np.float64)
@@ -216,6 +232,7 @@ def advance(pa, prm, nbr_start, nbr, pair_factor, time, dt, t_end, max_steps, st
     grad_x, grad_z = np.zeros(n_shift), np.zeros(n_shift)
     divergence, shift_x, shift_z = np.zeros(n_shift), np.zeros(n_shift), np.zeros(n_shift)
     rho_grad_x, rho_grad_z = np.zeros(n_shift), np.zeros(n_shift)
+    density_grad_x, density_grad_z = density_gradient_scratch(pa, prm)
     while time < t_end:
         if steps_here >= max_steps:
             return time, dt, step_count, STATUS_MAX_STEPS, -1, nbr_start, nbr, pair_factor
@@ -227,7 +244,8 @@ def advance(pa, prm, nbr_start, nbr, pair_factor, time, dt, t_end, max_steps, st
         if max_displacement_sq(pa.x, pa.z, pa.x_ref, pa.z_ref, prm.period) > half_skin_sq:
             nbr_start, nbr, pair_factor = rebuild_list(pa, prm)
             counters[5] += 1
-        evaluate_rates(pa, prm, nbr_start, nbr, pair_factor)
+        evaluate_rates_into(pa, prm, nbr_start, nbr, pair_factor, density_grad_x,
+                            density_grad_z)
         _correct(pa, step)
         step_count += 1
         steps_here += 1
