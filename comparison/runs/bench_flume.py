@@ -3,8 +3,9 @@
 Runs the shipped mud flume with an obstacle (H = 30 mm) at the window's spacing
 (2.5 mm, 12 deg) for `window_s` of simulated time from the release, measures the
 particle-steps per second, and estimates the wall time of a full obstacle run at
-the target spacing (1.25 mm, 2 s simulated): particles = the reservoir's plus a
-flowing layer of the study's thickness (25 mm) from the gate to the wall, steps =
+the target spacing (1.25 mm, 2 s simulated): particles = those the run starts with
+(fluid and walls) plus a flowing layer of the study's thickness (25 mm) from the gate
+to the bed's end (expected_particles), steps =
 simulated time / the time step that the limits give at the target spacing (the
 acoustic and viscous limits, whichever binds), at the measured per-particle rate; the
 impact's span (lead over the expected speed, plus the hold) at the impact's speed of
@@ -23,6 +24,7 @@ import time
 from cases import load_case
 from sph.defaults import sound_speed, viscosity_max
 from sph.flume_run import run_flume
+from sph.particles import build_particles
 
 from comparison.measurement.signals import flume_stop_rule
 
@@ -30,13 +32,27 @@ FLOW_THICKNESS_M = 0.025
 RESTARTED_SPAN_S = 0.95
 
 
+def expected_particles(case):
+    """Particles [count] the run will hold once its flow has reached the bed's end: the
+    fluid and wall particles it starts with (sph.particles.build_particles, exact), plus,
+    where the reservoir is refilled (constant head) or fed (inflow), a flowing layer
+    FLOW_THICKNESS_M deep from the gate to the bed's end; a finite release only moves its
+    particles. (The 1.25 mm, 12 deg run started with 27,337 and ended with about 51,000;
+    this gives 54,300.)"""
+    scene, num = case.scene, case.sph
+    d = num.particle_spacing
+    start = build_particles(scene, d, num.smoothing_ratio).kind.size
+    if scene.reservoir_mode == "finite":
+        return float(start)
+    return start + FLOW_THICKNESS_M * (scene.bed_end - scene.gate_x_downstream) / d**2
+
+
 def estimate_full_run(case, particle_steps_per_s, end_time_s):
     """(particles, steps, seconds) of a run of `case` to end_time_s at the measured rate."""
     scene, num = case.scene, case.sph
     d = num.particle_spacing
     h = num.smoothing_ratio * d
-    particles = (scene.reservoir_length * scene.reservoir_depth
-                 + FLOW_THICKNESS_M * (scene.obstacle_position - scene.gate_x_downstream)) / d**2
+    particles = expected_particles(case)
     eta = viscosity_max(case).value
 
     def time_step(c):
