@@ -49,7 +49,9 @@ def test_quick_grain_group_is_2d_with_three_slopes_from_theta_min_plus_4_to_plus
     campaign = load_campaign("cases/campaigns/quick.toml")
     grains = [c for c in campaign.cases if c.group == "grain"]
     assert len(grains) == 3
-    theta_min = cases.load_case("grain_flume").material.friction_angle_min_deg
+    # the 2D grains' own calibration, the one the group's case carries
+    theta_min = cases.load_case("grain_avalanche_2d").material.friction_angle_min_deg
+    assert all(c.case.material.friction_angle_min_deg == theta_min for c in grains)
     slopes = sorted(c.case.scene.slope_deg for c in grains)
     assert slopes[0] - theta_min == pytest.approx(4.0, abs=0.5)
     assert slopes[-1] - theta_min == pytest.approx(12.0, abs=0.5)
