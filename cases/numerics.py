@@ -19,7 +19,9 @@ class SphNumerics:
     steps); artificial_viscosity alpha [-] (0: none, the source's choice) and its
     artificial_viscosity_form ("monaghan" or "marrone"); continuity_wall_velocity: "slip"
     (the wall particles' extrapolated velocity) or "mirror" (its free-slip mirror, for
-    no-slip walls too) in the continuity equation;
+    no-slip walls too) in the continuity equation; wall_treatment: "adami" (Shepard
+    means around each wall particle) or "mirror-point" (the fluid fitted at its mirror
+    image across the wall face);
     neighbour_skin [fraction of h_s] of the Verlet list; regularisation_accuracy:
     the share of the mean shear rate below which the default eta_max stops
     representing the yield stress; min_layers across the film or gate opening;
@@ -99,6 +101,15 @@ class SphNumerics:
     # (tests/sph/test_wall_continuity.py), which is divergence-free
     continuity_wall_velocity: str = quantity("continuity_wall_velocity", "",
                                              choices=("slip", "mirror"), default="slip")
+    # how a wall particle takes the fluid's velocity and pressure (sph.interactions):
+    # "adami" (the default), Shepard means of the fluid around the particle itself, the same
+    # normal velocity for every row however deep, the pressure continued hydrostatically;
+    # "mirror-point", a ghost fluid: a first-order moving-least-squares fit of the fluid at
+    # the particle's mirror image across the wall face, the velocity mirrored (free-slip:
+    # the normal component reversed; no-slip: both) and the pressure continued
+    # hydrostatically from the mirror point
+    wall_treatment: str = quantity("wall_treatment", "", choices=("adami", "mirror-point"),
+                                   default="adami")
     neighbour_skin: float = quantity("neighbour_skin", "", low=0.0, high=1.0, default=0.2)
     regularisation_accuracy: float = quantity("regularisation_accuracy", "", low=1e-6, high=0.5,
                                               default=0.01)

@@ -15,8 +15,9 @@ import math
 import numba
 import numpy as np
 
-from .interactions import (DIFFUSION_RENORMALISED, equation_of_state, extrapolate_boundary_flow,
-                           extrapolate_boundary_stress, filter_density, momentum_and_continuity,
+from .interactions import (DIFFUSION_RENORMALISED, WALL_MIRROR_POINT, equation_of_state,
+                           extrapolate_boundary_flow, extrapolate_boundary_stress, filter_density,
+                           mirror_point_flow, momentum_and_continuity,
                            renormalised_density_gradient, strain_rate_and_stress,
                            time_step_limits)
 from .neighbours import build_verlet_list, max_displacement_sq
@@ -28,7 +29,7 @@ Particles = collections.namedtuple("Particles", [
     "x", "z", "u", "w", "rho", "p", "mass", "kind", "normal_x", "normal_z", "slip",
     "ax", "az", "drho", "eps_xx", "eps_zz", "eps_xz", "tau_xx", "tau_zz", "tau_xz",
     "viscosity", "capped", "x_ref", "z_ref", "shepard_sum", "scratch", "u_old", "w_old",
-    "ax_old", "az_old", "drho_old", "fluid_idx", "boundary_idx"])
+    "ax_old", "az_old", "drho_old", "mirror_x", "mirror_z", "fluid_idx", "boundary_idx"])
 
 # Scalars of the numerical model, in SI units.
 Parameters = collections.namedtuple("Parameters", [
@@ -38,7 +39,7 @@ Parameters = collections.namedtuple("Parameters", [
     "box_z_max", "dt_min", "viscous_laplacian", "repulsion_radius", "repulsion_strength",
     "particle_spacing", "shifting", "shifting_coefficient", "filter_interval",
     "shifting_interval", "tensile_correction", "tensile_reference_kernel", "kernel",
-    "diffusion_form", "viscosity_form", "continuity_mirror"])
+    "diffusion_form", "viscosity_form", "continuity_mirror", "wall_treatment"])
 
 FILTER_NONE, FILTER_SHEPARD, FILTER_MEAN = 0, 1, 2
 
@@ -55,10 +56,17 @@ COUNTER = {name: k for k, name in enumerate(COUNTER_NAMES)}  # index of each, by
 def evaluate_rates(pa, prm, nbr_start, nbr, pair_factor):
     """All rates at the current positions, velocities and densities (see interactions)."""
     equation_of_state(pa.rho, pa.p, pa.fluid_idx, prm.rho0, prm.c)
-    extrapolate_boundary_flow(pa.x, pa.z, pa.u, pa.w, pa.rho, pa.p, pa.kind, pa.normal_x,
-                              pa.normal_z, pa.slip, nbr_start, nbr, pa.boundary_idx, prm.h,
-                              prm.period, prm.rho0, prm.c, prm.gx, prm.gz, pa.shepard_sum,
-                              prm.kernel)
+    if prm.wall_treatment == WALL_MIRROR_POINT:
+        mirror_point_flow(pa.x, pa.z, pa.u, pa.w, pa.rho, pa.p, pa.mass, pa.kind, pa.mirror_x,
+                          pa.mirror_z, pa.slip, nbr_start, nbr, pa.boundary_idx, prm.h,
+                          prm.period, prm.rho0, prm.c, prm.gx, prm.gz, prm.box_x_min,
+                          prm.box_z_min, prm.box_x_max, prm.box_z_max, pa.shepard_sum,
+                          prm.kernel)
+    else:
+        extrapolate_boundary_flow(pa.x, pa.z, pa.u, pa.w, pa.rho, pa.p, pa.kind, pa.normal_x,
+                                  pa.normal_z, pa.slip, nbr_start, nbr, pa.boundary_idx, prm.h,
+                                  prm.period, prm.rho0, prm.c, prm.gx, prm.gz, pa.shepard_sum,
+                                  prm.kernel)
     strain_rate_and_stress(pa.x, pa.z, pa.u, pa.w, pa.rho, pa.mass, nbr_start, nbr,
                            pa.fluid_idx, prm.h, prm.period, prm.yield_stress, prm.consistency,
                            prm.flow_index, prm.viscosity_max, pair_factor, pa.eps_xx, pa.eps_zz,

@@ -17,7 +17,7 @@ import numba
 import numpy as np
 
 from .kernel import KERNEL_CUBIC_SPLINE, KERNEL_SUPPORT, kernel_f, kernel_w
-from .neighbours import minimum_image
+from .neighbours import bin_particles, cell_grid, minimum_image
 from .rheology import herschel_bulkley_viscosity
 
 FLUID = 0
@@ -38,6 +38,12 @@ DIFFUSION_FORMS = {"hydrostatic": DIFFUSION_HYDROSTATIC, "renormalised": DIFFUSI
 # the delta-SPH viscous term of Marrone et al. (2011), every pair
 VISCOSITY_MONAGHAN, VISCOSITY_MARRONE = 0, 1
 VISCOSITY_FORMS = {"monaghan": VISCOSITY_MONAGHAN, "marrone": VISCOSITY_MARRONE}
+WALL_ADAMI, WALL_MIRROR_POINT = 0, 1
+WALL_TREATMENTS = {"adami": WALL_ADAMI, "mirror-point": WALL_MIRROR_POINT}
+# below this conditioning of the first-order MLS matrix at a mirror point (det A over the
+# product of its diagonal: 1 for a full isotropic support, near 0 when the fluid there is
+# a line or a few particles) the wall takes the Shepard mean instead of the linear fit
+MIRROR_MLS_MIN_CONDITIONING = 0.05
 # below this determinant of the renormalisation matrix (1 in a full support, about 0.5 at
 # a flat free surface) a particle's density gradient is taken as zero: a splash particle
 # with one or two neighbours has a singular matrix, and the term falls back to Molteni's
@@ -113,6 +119,152 @@ def extrapolate_boundary_flow(x, z, u, w, rho, p, kind, normal_x, normal_z, slip
             w[k] = 0.0
             p[k] = 0.0
             rho[k] = rho0
+
+
+@numba.njit(cache=True, parallel=True)
+def mirror_point_flow(x, z, u, w, rho, p, mass, kind, mirror_x, mirror_z, slip, nbr_start, nbr,
+                      boundary_idx, h, period, rho0, c, gx, gz, box_x_min, box_z_min, box_x_max,
+                      box_z_max, shepard_sum, kernel=KERNEL_CUBIC_SPLINE):
+    """Boundary velocity, pressure and density from the fluid at each wall particle's mirror
+    image (mirror_x, mirror_z) [m] across the wall face, a ghost fluid.
+
+    The fluid's values at the mirror point are a first-order moving-least-squares fit
+    (weights W V_j, V_j = m_j / rho_j [m^2]), exact for linear fields; where its matrix is
+    ill-conditioned (below MIRROR_MLS_MIN_CONDITIONING: a splash, a thin sheet) the Shepard
+    mean. With n the unit vector from the wall particle to its mirror point:
+    u_k = -u_m (no-slip) or u_m - 2 (u_m.n) n (free-slip); P_k = P_m + rho_m g . (x_k - x_m)
+    (the hydrostatic continuation through the face), clamped at 0 (a wall does not pull);
+    rho_k = rho0 + P_k / c^2. No fluid around the mirror point: the wall is at rest at
+    P = 0. The mirror points are searched on a cell grid of the support's size
+    (box_* [m], the solver's box), binned here. shepard_sum[k] keeps the sum of W over the
+    fluid around the wall particle itself, for the stress pass (extrapolate_boundary_stress).
+    """
+    support = KERNEL_SUPPORT * h
+    nx, nz, cell_dx, cell_dz = cell_grid(box_x_min, box_x_max, box_z_min, box_z_max, support,
+                                         period)
+    cell_start, order, _ = bin_particles(x, z, box_x_min, box_z_min, cell_dx, cell_dz, nx, nz,
+                                         period)
+    for a in numba.prange(boundary_idx.shape[0]):
+        k = boundary_idx[a]
+        sw_own = 0.0
+        for q in range(nbr_start[k], nbr_start[k + 1]):
+            j = nbr[q]
+            if kind[j] != FLUID:
+                continue
+            dx = minimum_image(x[k] - x[j], period)
+            dz = z[k] - z[j]
+            r = math.sqrt(dx * dx + dz * dz)
+            if r < support:
+                sw_own += kernel_w(r, h, kernel)
+        shepard_sum[k] = sw_own
+        xm = mirror_x[k]
+        zm = mirror_z[k]
+        xi = xm - box_x_min
+        if period > 0.0:
+            xi = xi - period * np.floor(xi / period)
+        cx = min(max(int(xi / cell_dx), 0), nx - 1)
+        cz = min(max(int((zm - box_z_min) / cell_dz), 0), nz - 1)
+        # moments of the weights V W (1, dx, dz) and the fields' first moments
+        m00 = 0.0
+        m01 = 0.0
+        m02 = 0.0
+        m11 = 0.0
+        m12 = 0.0
+        m22 = 0.0
+        bu0 = 0.0
+        bu1 = 0.0
+        bu2 = 0.0
+        bw0 = 0.0
+        bw1 = 0.0
+        bw2 = 0.0
+        bp0 = 0.0
+        bp1 = 0.0
+        bp2 = 0.0
+        br0 = 0.0
+        br1 = 0.0
+        br2 = 0.0
+        for ox in range(-1, 2):
+            ncx = cx + ox
+            if period > 0.0:
+                if nx == 1 and ox != 0:
+                    continue
+                ncx = ncx % nx
+            elif ncx < 0 or ncx >= nx:
+                continue
+            for oz in range(-1, 2):
+                ncz = cz + oz
+                if ncz < 0 or ncz >= nz:
+                    continue
+                cell = ncx * nz + ncz
+                for s in range(cell_start[cell], cell_start[cell + 1]):
+                    j = order[s]
+                    if kind[j] != FLUID:
+                        continue
+                    dx = minimum_image(x[j] - xm, period)
+                    dz = z[j] - zm
+                    r = math.sqrt(dx * dx + dz * dz)
+                    if r >= support:
+                        continue
+                    vw = kernel_w(r, h, kernel) * mass[j] / rho[j]
+                    m00 += vw
+                    m01 += vw * dx
+                    m02 += vw * dz
+                    m11 += vw * dx * dx
+                    m12 += vw * dx * dz
+                    m22 += vw * dz * dz
+                    bu0 += vw * u[j]
+                    bu1 += vw * u[j] * dx
+                    bu2 += vw * u[j] * dz
+                    bw0 += vw * w[j]
+                    bw1 += vw * w[j] * dx
+                    bw2 += vw * w[j] * dz
+                    bp0 += vw * p[j]
+                    bp1 += vw * p[j] * dx
+                    bp2 += vw * p[j] * dz
+                    br0 += vw * rho[j]
+                    br1 += vw * rho[j] * dx
+                    br2 += vw * rho[j] * dz
+        if m00 <= 0.0:
+            u[k] = 0.0
+            w[k] = 0.0
+            p[k] = 0.0
+            rho[k] = rho0
+            continue
+        # first row of the inverse of the symmetric 3 x 3 moment matrix
+        c00 = m11 * m22 - m12 * m12
+        c01 = m02 * m12 - m01 * m22
+        c02 = m01 * m12 - m02 * m11
+        det = m00 * c00 + m01 * c01 + m02 * c02
+        diagonal = m00 * m11 * m22
+        if diagonal > 0.0 and det > MIRROR_MLS_MIN_CONDITIONING * diagonal:
+            b0 = c00 / det
+            b1 = c01 / det
+            b2 = c02 / det
+        else:
+            b0 = 1.0 / m00
+            b1 = 0.0
+            b2 = 0.0
+        um = b0 * bu0 + b1 * bu1 + b2 * bu2
+        wm = b0 * bw0 + b1 * bw1 + b2 * bw2
+        pm = b0 * bp0 + b1 * bp1 + b2 * bp2
+        rhom = b0 * br0 + b1 * br1 + b2 * br2
+        if slip[k] == NO_SLIP:
+            u[k] = -um
+            w[k] = -wm
+        else:
+            nxk = minimum_image(xm - x[k], period)
+            nzk = zm - z[k]
+            length = math.sqrt(nxk * nxk + nzk * nzk)
+            un = 0.0
+            if length > 0.0:
+                nxk /= length
+                nzk /= length
+                un = um * nxk + wm * nzk
+            u[k] = um - 2.0 * un * nxk
+            w[k] = wm - 2.0 * un * nzk
+        ddx = minimum_image(x[k] - xm, period)
+        p[k] = max(pm + rhom * (gx * ddx + gz * (z[k] - zm)), 0.0)
+        rho[k] = rho0 + p[k] / (c * c)
 
 
 @numba.njit(cache=True, parallel=True)

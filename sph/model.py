@@ -19,7 +19,8 @@ from . import defaults
 from .integrator import (COUNTER_NAMES, FILTER_MEAN, FILTER_NONE, FILTER_SHEPARD, STATUS_NAMES,
                          STATUS_OK, Parameters, Particles, advance, evaluate_rates, next_time_step,
                          rebuild_list)
-from .interactions import BOUNDARY, DIFFUSION_FORMS, FLUID, LIMIT_NAMES, VISCOSITY_FORMS
+from .interactions import (BOUNDARY, DIFFUSION_FORMS, FLUID, LIMIT_NAMES, VISCOSITY_FORMS,
+                           WALL_TREATMENTS)
 from .kernel import KERNEL_KINDS, KERNEL_SUPPORT, kernel_numpy, kernel_w
 from .neighbours import spatial_order
 from .particles import boundary_rows, build_particles
@@ -164,7 +165,8 @@ class Model:
             eps_xz=zeros(), tau_xx=zeros(), tau_zz=zeros(), tau_xz=zeros(), viscosity=zeros(),
             capped=zeros(np.bool_), x_ref=zeros(), z_ref=zeros(), shepard_sum=zeros(),
             scratch=zeros(), u_old=zeros(), w_old=zeros(), ax_old=zeros(), az_old=zeros(),
-            drho_old=zeros(), fluid_idx=np.flatnonzero(pset.kind == FLUID),
+            drho_old=zeros(), mirror_x=pset.mirror_x, mirror_z=pset.mirror_z,
+            fluid_idx=np.flatnonzero(pset.kind == FLUID),
             boundary_idx=np.flatnonzero(pset.kind == BOUNDARY))
         acoustic = h / c.value
         params = Parameters(
@@ -191,7 +193,8 @@ class Model:
             kernel=KERNEL_KINDS[num.kernel],
             diffusion_form=DIFFUSION_FORMS[num.density_diffusion_form],
             viscosity_form=VISCOSITY_FORMS[num.artificial_viscosity_form],
-            continuity_mirror=num.continuity_wall_velocity == "mirror")
+            continuity_mirror=num.continuity_wall_velocity == "mirror",
+            wall_treatment=WALL_TREATMENTS[num.wall_treatment])
         report = NumericsReport(c, eta_max, filter_interval, h, spacing, int(pa.fluid_idx.size),
                                 int(pa.boundary_idx.size))
         model = cls(pa, params, report, ids=np.arange(n))

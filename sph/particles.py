@@ -10,6 +10,7 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
+from scipy.spatial import cKDTree
 
 from cases import CaseError
 
@@ -19,8 +20,10 @@ from .kernel import KERNEL_SUPPORT
 
 @dataclass(frozen=True)
 class ParticleSet:
-    """Initial particles: positions [m], kind, wall normals, slip flags, and the
-    fluid blocks' top z [m] (for the initial hydrostatic density)."""
+    """Initial particles: positions [m], kind, wall normals, slip flags, the fluid
+    blocks' top z [m] (for the initial hydrostatic density), and each wall particle's
+    mirror image across the nearest exposed wall face [m] (a fluid particle's own
+    position)."""
 
     x: np.ndarray
     z: np.ndarray
@@ -29,6 +32,8 @@ class ParticleSet:
     normal_z: np.ndarray
     slip: np.ndarray
     surface_z: np.ndarray
+    mirror_x: np.ndarray
+    mirror_z: np.ndarray
 
 
 def boundary_rows(smoothing_ratio):
@@ -81,6 +86,43 @@ def _outward_normals(solid, x, z, solids, spacing, periodic_span):
     return normal_x, normal_z
 
 
+def _exposed_face_points(solids, box, spacing):
+    """Points [m] every half spacing along every solid face where the fluid can be: the
+    spot half a spacing beyond the face is in no solid and inside the solver's box (the
+    outer faces of a tank and the seam ends of a periodic bed are not exposed). On the
+    common lattice these points include each face's ends and the foot of the
+    perpendicular from every wall particle."""
+    points = []
+    for solid in solids:
+        rect = solid.shape
+        nx = int(round(2.0 * rect.width / spacing))
+        nz = int(round(2.0 * rect.height / spacing))
+        along_x = rect.x_min + 0.5 * spacing * np.arange(nx + 1)
+        along_z = rect.z_min + 0.5 * spacing * np.arange(nz + 1)
+        faces = ((np.full(nz + 1, rect.x_min), along_z, -1.0, 0.0),
+                 (np.full(nz + 1, rect.x_max), along_z, 1.0, 0.0),
+                 (along_x, np.full(nx + 1, rect.z_min), 0.0, -1.0),
+                 (along_x, np.full(nx + 1, rect.z_max), 0.0, 1.0))
+        for fx, fz, normal_x, normal_z in faces:
+            probe_x = fx + 0.5 * spacing * normal_x
+            probe_z = fz + 0.5 * spacing * normal_z
+            exposed = box.contains(probe_x, probe_z)
+            for other in solids:
+                exposed &= ~other.shape.contains(probe_x, probe_z)
+            points.append(np.stack([fx[exposed], fz[exposed]], axis=1))
+    return np.concatenate(points)
+
+
+def mirror_points(x, z, solids, box, spacing):
+    """Mirror image [m] of each wall point (x, z) through the nearest point of an exposed
+    wall face: across a flat face, the point at the same distance on the fluid side along
+    the normal; in a corner's block, the point reflection through the corner."""
+    faces = _exposed_face_points(solids, box, spacing)
+    _, nearest = cKDTree(faces).query(np.stack([x, z], axis=1))
+    foot = faces[nearest]
+    return 2.0 * foot[:, 0] - x, 2.0 * foot[:, 1] - z
+
+
 def build_particles(scene, particle_spacing, smoothing_ratio):
     """Fluid and wall particles of a scene (positions in flume axes, SI)."""
     rows = boundary_rows(smoothing_ratio)
@@ -131,9 +173,11 @@ def build_particles(scene, particle_spacing, smoothing_ratio):
     fz = np.concatenate(fz) if fz else np.empty(0)
     ftop = np.concatenate(ftop) if ftop else np.empty(0)
     nf, nb = fx.size, bx.size
+    mx, mz = mirror_points(bx, bz, solids, box, particle_spacing) if nb else (bx, bz)
     kind = np.concatenate([np.full(nf, FLUID, dtype=np.int8), np.full(nb, BOUNDARY, dtype=np.int8)])
     return ParticleSet(
         x=np.concatenate([fx, bx]), z=np.concatenate([fz, bz]), kind=kind,
         normal_x=np.concatenate([np.zeros(nf), bnx]), normal_z=np.concatenate([np.zeros(nf), bnz]),
         slip=np.concatenate([np.zeros(nf, dtype=np.int8), bslip]),
-        surface_z=np.concatenate([ftop, np.zeros(nb)]))
+        surface_z=np.concatenate([ftop, np.zeros(nb)]),
+        mirror_x=np.concatenate([fx, mx]), mirror_z=np.concatenate([fz, mz]))

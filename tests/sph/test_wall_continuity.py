@@ -21,11 +21,13 @@ from cases.sensors import WallInterpolationSensor
 from sph.integrator import evaluate_rates
 from sph.interactions import momentum_and_continuity
 from sph.model import Model
+from sph.particles import boundary_rows, build_particles
 
 MARRONE = dict(kernel="wendland-c2", smoothing_ratio=2.0,
                density_diffusion_form="renormalised", artificial_viscosity_form="marrone",
                density_filter="none", particle_shifting="off")
 STRAIN_RATE = 10.0  # a [1/s] of the stagnation flow
+MIRROR = dict(wall_treatment="mirror-point")
 
 
 def band_errors(samples, height, rho0):
@@ -175,3 +177,49 @@ def test_what_is_left_at_a_free_slip_wall_is_the_velocity_extrapolation(tank_cas
     assert np.max(np.abs(near)) < 1e-12, np.max(np.abs(near))
     extrapolated, _ = stagnation_rates(tank_case, "free-slip", numerics)
     assert extrapolated.mean() < -0.005, extrapolated.mean()
+
+
+
+@pytest.mark.unit
+def test_mirror_points_lie_across_the_nearest_face(tank_case):
+    """Tank 0.2 m x 0.1 m column at 10 mm: every wall particle's mirror point is inside
+    the fluid region, at the wall particle's own distance from the nearest exposed face:
+    below the bed away from the corners, (x, -z); in the side walls between the bed and
+    the walls' top rows, (-x, z) and (2 W - x, z); in the corner blocks, the point
+    reflection through the corner."""
+    case = tank_case(0.1, 0.01, width=0.2, column_width=0.2)
+    scene, spacing = case.scene, 0.01
+    pset = build_particles(scene, spacing, case.sph.smoothing_ratio)
+    wall = pset.kind == 1
+    x, z, mx, mz = pset.x[wall], pset.z[wall], pset.mirror_x[wall], pset.mirror_z[wall]
+    width = scene.width
+    below_top = scene.height - boundary_rows(case.sph.smoothing_ratio) * spacing
+    bed = (z < 0.0) & (x > 0.0) & (x < width)
+    assert np.allclose(mx[bed], x[bed], atol=1e-12)
+    assert np.allclose(mz[bed], -z[bed], atol=1e-12)
+    left = (x < 0.0) & (z > 0.0) & (z < below_top)
+    assert np.allclose(mx[left], -x[left], atol=1e-12)
+    assert np.allclose(mz[left], z[left], atol=1e-12)
+    right = (x > width) & (z > 0.0) & (z < below_top)
+    assert np.allclose(mx[right], 2.0 * width - x[right], atol=1e-12)
+    assert left.sum() > 0 and right.sum() == left.sum()
+    corner = (x < 0.0) & (z < 0.0)
+    assert corner.sum() == boundary_rows(case.sph.smoothing_ratio) ** 2
+    assert np.allclose(mx[corner], -x[corner], atol=1e-12)
+    assert np.allclose(mz[corner], -z[corner], atol=1e-12)
+    fluid = pset.kind == 0
+    assert np.array_equal(pset.mirror_x[fluid], pset.x[fluid])
+
+
+@pytest.mark.unit
+@pytest.mark.parametrize("numerics", [{}, MARRONE], ids=["cubic-spline", "wendland-c2"])
+def test_mirror_wall_reads_a_stagnation_flow_exactly(tank_case, numerics):
+    """Free-slip bed, the stagnation flow: with the mirror-point wall the near-bed density
+    rate is the field's zero divergence to 1e-9 rho0 a at every particle (round-off of
+    the 3 x 3 fits), where the Adami wall leaves a mean expansion above 0.5 %."""
+    near, interior = stagnation_rates(tank_case, "free-slip", {**numerics, **MIRROR})
+    assert near.size > 0 and interior.size > 0
+    assert np.max(np.abs(near)) < 1e-9, np.max(np.abs(near))
+    assert np.max(np.abs(interior)) < 1e-12
+    adami, _ = stagnation_rates(tank_case, "free-slip", numerics)
+    assert adami.mean() < -0.005, adami.mean()
