@@ -106,14 +106,19 @@ def test_free_slip_wall_leaves_a_stagnation_flow_incompressible(tank_case, numer
 
 
 @pytest.mark.verification
-def test_dambreak_numerics_with_free_slip_walls_keep_a_tank_at_rest(tank_case):
+@pytest.mark.parametrize("wall_treatment", ["adami", "mirror-point"])
+def test_dambreak_numerics_with_free_slip_walls_keep_a_tank_at_rest(tank_case, wall_treatment):
     """0.1 m of water at 5 mm (20 layers) with the dam-break case's [sph] numerics and
     free-slip walls, 0.5 s: the fluid stays at rest (|u| below 1 % of sqrt(g H)), the mean
     pressure in ten depth bands (over the ten samples) is within 2 % of rho0 g H of rho0 g
     depth (tests/sph/test_rest_states.py's measure), and the side wall
     read by face interpolation within 3 % of rho0 g H of the hydrostatic pressure over the
-    lower 80 % of the depth (a free-slip wall keeps the fluid's tangential velocity: it must
-    not let the column slump or slide along it)."""
+    lower 80 % of the depth at every sample (a free-slip wall keeps the fluid's tangential
+    velocity: it must not let the column slump or slide along it). With the mirror-point
+    wall, averaged over the ten samples, the face reading and every wall particle's own
+    pressure below 0.8 H are within 2 % of rho0 g H of the hydrostatic pressure at their
+    heights (observed 1.8 % and 1.9 %: the fluid's own pressure noise, 1.8 % in the
+    bands; the mirror-point wall carries the hydrostatic continuation to each row)."""
     from comparison.runs.validation.dambreak import dambreak_case
 
     height, spacing = 0.1, 0.005
@@ -124,7 +129,8 @@ def test_dambreak_numerics_with_free_slip_walls_keep_a_tank_at_rest(tank_case):
         density_filter_period=shipped.density_filter_period,
         density_filter_schedule=shipped.density_filter_schedule,
         particle_shifting=shipped.particle_shifting,
-        particle_shifting_coefficient=shipped.particle_shifting_coefficient)
+        particle_shifting_coefficient=shipped.particle_shifting_coefficient,
+        wall_treatment=wall_treatment)
     assert case.scene.wall_slip == "free-slip"
     model = Model.from_case(case, threads=1)
     rho0 = case.material.density
@@ -134,20 +140,30 @@ def test_dambreak_numerics_with_free_slip_walls_keep_a_tank_at_rest(tank_case):
     sensor = WallInterpolationSensor("side", np.zeros_like(wall_z), wall_z, 0.01,
                                      model.kernel_on_arrays, model.kernel_support,
                                      gravity=case.scene.gravity())
-    wall_errors, speeds, samples = [], [], []
+    wall_errors, wall_deviations, particle_deviations, speeds, samples = [], [], [], [], []
     for k in range(1, 11):
         model.advance_to(0.4 + 0.01 * k)
         assert model.wall_penetrations(solids).size == 0
+        pa = model.pa
+        walls = pa.boundary_idx[pa.z[pa.boundary_idx] < 0.8 * height]
+        walls = walls[np.argsort(model.ids[walls])]  # the same particle in each sample
+        particle_deviations.append(pa.p[walls] - rho0 * GRAVITY * (height - pa.z[walls]))
         view = model.view()
         speeds.append(np.max(np.hypot(view.u, view.w)))
         p_wall, _ = sensor.point_pressures(view)
-        wall_errors.append(np.max(np.abs(p_wall - rho0 * GRAVITY * (height - wall_z))))
+        wall_deviations.append(p_wall - rho0 * GRAVITY * (height - wall_z))
+        wall_errors.append(np.max(np.abs(wall_deviations[-1])))
         samples.append(view)
     scale = rho0 * GRAVITY * height
     errors = band_errors(samples, height, rho0)
     assert max(speeds) < 0.01 * math.sqrt(GRAVITY * height), max(speeds)
     assert max(errors) < 0.02 * scale, max(errors)
     assert max(wall_errors) < 0.03 * scale, max(wall_errors)
+    if wall_treatment == "mirror-point":
+        face_mean = np.max(np.abs(np.mean(wall_deviations, axis=0)))
+        particle_mean = np.max(np.abs(np.mean(particle_deviations, axis=0)))
+        assert face_mean < 0.02 * scale, face_mean
+        assert particle_mean < 0.02 * scale, particle_mean
 
 
 @pytest.mark.unit
@@ -215,11 +231,12 @@ def test_mirror_points_lie_across_the_nearest_face(tank_case):
 @pytest.mark.parametrize("numerics", [{}, MARRONE], ids=["cubic-spline", "wendland-c2"])
 def test_mirror_wall_reads_a_stagnation_flow_exactly(tank_case, numerics):
     """Free-slip bed, the stagnation flow: with the mirror-point wall the near-bed density
-    rate is the field's zero divergence to 1e-9 rho0 a at every particle (round-off of
-    the 3 x 3 fits), where the Adami wall leaves a mean expansion above 0.5 %."""
+    rate is the field's zero divergence to round-off at every particle (observed
+    3e-15 rho0 a; bound 1e-12, as the interior), where the Adami wall leaves a mean
+    expansion above 0.5 % (observed 1 % and 2 %)."""
     near, interior = stagnation_rates(tank_case, "free-slip", {**numerics, **MIRROR})
     assert near.size > 0 and interior.size > 0
-    assert np.max(np.abs(near)) < 1e-9, np.max(np.abs(near))
+    assert np.max(np.abs(near)) < 1e-12, np.max(np.abs(near))
     assert np.max(np.abs(interior)) < 1e-12
     adami, _ = stagnation_rates(tank_case, "free-slip", numerics)
     assert adami.mean() < -0.005, adami.mean()
