@@ -1,6 +1,6 @@
 """Suite-wide test set-up: tests marked `liggghts` need the LIGGGHTS executable (CI
 installs it; a machine without it skips them, saying what to install); the `tank_case`
-fixture (a water-like column at rest in a box)."""
+fixture (a water-like column at rest in a box) and hydrostatic_band_errors, its measure."""
 import shutil
 
 import pytest
@@ -46,3 +46,31 @@ def tank_case():
     height) -> the case of a water-like column at rest in a tank (by default as wide as
     the column and twice as tall)."""
     return _tank_case
+
+
+def _hydrostatic_band_errors(samples, height, rho0):
+    """|mean pressure - rho0 g mean depth| [Pa] in ten depth bands of a layer height [m]
+    deep, over every sample (model views) at once; rho0 [kg/m^3]."""
+    import numpy as np
+
+    from cases.constants import GRAVITY
+
+    edges = np.linspace(0.0, height, 11)
+    errors = []
+    for lo, hi in zip(edges[:-1], edges[1:]):
+        pressures, depths = [], []
+        for view in samples:
+            depth = height - view.z
+            inside = (depth >= lo) & (depth < hi)
+            pressures.append(view.pressure[inside])
+            depths.append(depth[inside])
+        expected = rho0 * GRAVITY * np.concatenate(depths).mean()
+        errors.append(abs(np.concatenate(pressures).mean() - expected))
+    return errors
+
+
+@pytest.fixture
+def hydrostatic_band_errors():
+    """A function (samples, height [m], rho0 [kg/m^3]) -> the ten depth bands' errors [Pa]
+    against rho0 g depth (_hydrostatic_band_errors)."""
+    return _hydrostatic_band_errors

@@ -2,7 +2,6 @@
 layer below its yield slope (SPH core issue, validation item 1)."""
 import math
 
-import numpy as np
 import pytest
 
 from cases import loads_case
@@ -13,7 +12,7 @@ pytestmark = pytest.mark.verification
 
 
 
-def test_hydrostatic_pressure_in_a_box(tank_case):
+def test_hydrostatic_pressure_in_a_box(tank_case, hydrostatic_band_errors):
     height, spacing = 0.1, 0.005
     case = tank_case(height, spacing)
     model = Model.from_case(case)
@@ -24,18 +23,7 @@ def test_hydrostatic_pressure_in_a_box(tank_case):
         model.advance_to(0.5 + 0.01 * k)
         assert model.wall_penetrations(solids).size == 0
         samples.append(model.view())
-    depth_edges = np.linspace(0.0, height, 11)
-    errors = []
-    for lo, hi in zip(depth_edges[:-1], depth_edges[1:]):
-        pressures, depths = [], []
-        for view in samples:
-            depth = height - view.z
-            inside = (depth >= lo) & (depth < hi)
-            pressures.append(view.pressure[inside])
-            depths.append(depth[inside])
-        pressure = np.concatenate(pressures).mean()
-        expected = 1000.0 * GRAVITY * np.concatenate(depths).mean()
-        errors.append(abs(pressure - expected))
+    errors = hydrostatic_band_errors(samples, height, 1000.0)
     # 2 % of rho0 g H, the issue's tolerance
     assert max(errors) < 0.02 * 1000.0 * GRAVITY * height, errors
 

@@ -30,22 +30,6 @@ STRAIN_RATE = 10.0  # a [1/s] of the stagnation flow
 MIRROR = dict(wall_treatment="mirror-point")
 
 
-def band_errors(samples, height, rho0):
-    """|mean pressure - rho0 g mean depth| [Pa] in ten depth bands, over every sample."""
-    edges = np.linspace(0.0, height, 11)
-    errors = []
-    for lo, hi in zip(edges[:-1], edges[1:]):
-        pressures, depths = [], []
-        for view in samples:
-            depth = height - view.z
-            inside = (depth >= lo) & (depth < hi)
-            pressures.append(view.pressure[inside])
-            depths.append(depth[inside])
-        expected = rho0 * GRAVITY * np.concatenate(depths).mean()
-        errors.append(abs(np.concatenate(pressures).mean() - expected))
-    return errors
-
-
 def stagnation_rates(tank_case, slip, numerics, continuity_wall_velocity="slip",
                      exact_bed=False):
     """drho / (rho0 a) [-] of the fluid particles more than 2 h from the side walls and the
@@ -107,7 +91,8 @@ def test_free_slip_wall_leaves_a_stagnation_flow_incompressible(tank_case, numer
 
 @pytest.mark.verification
 @pytest.mark.parametrize("wall_treatment", ["adami", "mirror-point"])
-def test_dambreak_numerics_with_free_slip_walls_keep_a_tank_at_rest(tank_case, wall_treatment):
+def test_dambreak_numerics_with_free_slip_walls_keep_a_tank_at_rest(tank_case, wall_treatment,
+                                                                  hydrostatic_band_errors):
     """0.1 m of water at 5 mm (20 layers) with the dam-break case's [sph] numerics and
     free-slip walls, 0.5 s: the fluid stays at rest (|u| below 1 % of sqrt(g H)), the mean
     pressure in ten depth bands (over the ten samples) is within 2 % of rho0 g H of rho0 g
@@ -155,7 +140,7 @@ def test_dambreak_numerics_with_free_slip_walls_keep_a_tank_at_rest(tank_case, w
         wall_errors.append(np.max(np.abs(wall_deviations[-1])))
         samples.append(view)
     scale = rho0 * GRAVITY * height
-    errors = band_errors(samples, height, rho0)
+    errors = hydrostatic_band_errors(samples, height, rho0)
     assert max(speeds) < 0.01 * math.sqrt(GRAVITY * height), max(speeds)
     assert max(errors) < 0.02 * scale, max(errors)
     assert max(wall_errors) < 0.03 * scale, max(wall_errors)
