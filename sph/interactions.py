@@ -17,7 +17,7 @@ import numba
 import numpy as np
 
 from .kernel import KERNEL_CUBIC_SPLINE, KERNEL_SUPPORT, kernel_f, kernel_w
-from .neighbours import bin_particles, cell_grid, minimum_image
+from .neighbours import bin_particles, cell_grid, cell_of, minimum_image, neighbour_column
 from .rheology import herschel_bulkley_viscosity
 
 FLUID = 0
@@ -159,11 +159,7 @@ def mirror_point_flow(x, z, u, w, rho, p, mass, kind, mirror_x, mirror_z, slip, 
         shepard_sum[k] = sw_own
         xm = mirror_x[k]
         zm = mirror_z[k]
-        xi = xm - box_x_min
-        if period > 0.0:
-            xi = xi - period * np.floor(xi / period)
-        cx = min(max(int(xi / cell_dx), 0), nx - 1)
-        cz = min(max(int((zm - box_z_min) / cell_dz), 0), nz - 1)
+        cx, cz = cell_of(xm, zm, box_x_min, box_z_min, cell_dx, cell_dz, nx, nz, period)
         # moments of the weights V W (1, dx, dz) and the fields' first moments
         m00 = 0.0
         m01 = 0.0
@@ -184,12 +180,8 @@ def mirror_point_flow(x, z, u, w, rho, p, mass, kind, mirror_x, mirror_z, slip, 
         br1 = 0.0
         br2 = 0.0
         for ox in range(-1, 2):
-            ncx = cx + ox
-            if period > 0.0:
-                if nx == 1 and ox != 0:
-                    continue
-                ncx = ncx % nx
-            elif ncx < 0 or ncx >= nx:
+            ncx = neighbour_column(cx, ox, nx, period)
+            if ncx < 0:
                 continue
             for oz in range(-1, 2):
                 ncz = cz + oz

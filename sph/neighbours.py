@@ -32,6 +32,31 @@ def cell_grid(x_min, x_max, z_min, z_max, radius, period):
     return nx, nz, (x_max - x_min) / nx, (z_max - z_min) / nz
 
 
+@numba.njit(cache=True, inline="always")
+def cell_of(x, z, x_min, z_min, cell_dx, cell_dz, nx, nz, period):
+    """(cx, cz) of the cell holding the point (x, z) [m]: a point outside the box is clamped
+    into the edge cells; periodic x is wrapped."""
+    xi = x - x_min
+    if period > 0.0:
+        xi = xi - period * np.floor(xi / period)
+    return (min(max(int(xi / cell_dx), 0), nx - 1),
+            min(max(int((z - z_min) / cell_dz), 0), nz - 1))
+
+
+@numba.njit(cache=True, inline="always")
+def neighbour_column(cx, ox, nx, period):
+    """Index of the cell column ox (-1, 0 or 1) beside column cx, wrapped in periodic x;
+    -1 where there is none (outside the box, or a periodic box one column wide)."""
+    ncx = cx + ox
+    if period > 0.0:
+        if nx == 1 and ox != 0:
+            return -1
+        return ncx % nx
+    if ncx < 0 or ncx >= nx:
+        return -1
+    return ncx
+
+
 @numba.njit(cache=True)
 def bin_particles(x, z, x_min, z_min, cell_dx, cell_dz, nx, nz, period):
     """Counting sort of particle indices by cell. Returns (cell_start, order).
@@ -43,11 +68,7 @@ def bin_particles(x, z, x_min, z_min, cell_dx, cell_dz, nx, nz, period):
     cell = np.empty(n, dtype=np.int64)
     counts = np.zeros(nx * nz + 1, dtype=np.int64)
     for i in range(n):
-        xi = x[i] - x_min
-        if period > 0.0:
-            xi = xi - period * np.floor(xi / period)
-        cx = min(max(int(xi / cell_dx), 0), nx - 1)
-        cz = min(max(int((z[i] - z_min) / cell_dz), 0), nz - 1)
+        cx, cz = cell_of(x[i], z[i], x_min, z_min, cell_dx, cell_dz, nx, nz, period)
         cell[i] = cx * nz + cz
         counts[cell[i] + 1] += 1
     for c in range(nx * nz):
@@ -73,12 +94,8 @@ def _scan_columns(i, xi, zi, cx, cz, x_sorted, z_sorted, kind_sorted, only_kind,
     z_high = min(cz + 1, nz - 1)
     found = 0
     for ox in range(-1, 2):
-        ncx = cx + ox
-        if period > 0.0:
-            if nx == 1 and ox != 0:
-                continue
-            ncx = ncx % nx
-        elif ncx < 0 or ncx >= nx:
+        ncx = neighbour_column(cx, ox, nx, period)
+        if ncx < 0:
             continue
         column = ncx * nz
         for k in range(cell_start[column + z_low], cell_start[column + z_high + 1]):
