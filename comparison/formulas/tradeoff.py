@@ -30,8 +30,10 @@ DEFAULTS_RULE = (
 
 
 # what the flume variants labelled "as shipped" change (mud_flume.toml's numerics): the
-# impact's speed of sound and the tensile correction; the others run at one c, uncorrected
-SHIPPED_FLUME_CHANGES = (("impact_sound_speed_m_s", 150.0), ("tensile_correction", 0.05))
+# impact's speed of sound, the tensile correction and the walls' free-slip mirror in the
+# continuity sum; the others run at one c, uncorrected, with the schema's continuity
+SHIPPED_FLUME_CHANGES = (("impact_sound_speed_m_s", 150.0), ("tensile_correction", 0.05),
+                         ("continuity_wall_velocity", "mirror"))
 
 
 @dataclass(frozen=True)
@@ -120,7 +122,8 @@ def flume_variants(quick):
     and the reservoir replaced by an inflow buffer at its measured discharge (inflow).
     Every variant runs at one c throughout unless it is labelled "as shipped": then
     with mud_flume.toml's impact speed of sound (the obstacle run switches to it over
-    the impact) and tensile correction. None shifts particles. Reference: the finest spacing with half the default time-step factor, as
+    the impact), tensile correction and the walls' mirror in the continuity sum.
+    None shifts particles. Reference: the finest spacing with half the default time-step factor, as
     shipped. Default: 2.5 mm (the working resolution) as shipped, restarted (as the pair
     runs)."""
     impact = dict(SHIPPED_FLUME_CHANGES)

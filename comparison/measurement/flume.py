@@ -208,7 +208,7 @@ def summarize_flume(folder, undisturbed=None, undisturbed_folder=None):
                "froude_front": _froude(u_front, h, slope),
                "froude_depth_averaged": _froude(u, h, slope),
                "obstacle_height_m": scene.obstacle_height}
-    if case.solver == "sph" and math.isfinite(h) and h > 0 and math.isfinite(u):
+    if case.solver == "sph" and math.isfinite(h) and h > 0 and math.isfinite(u) and u > 0:
         summary["reynolds"] = float(reynolds_mud(material.density, u, h, material.yield_stress,
                                                  material.consistency, material.flow_index))
     if material.kind == "grain":  # phi, I, mu(I), Re = Fr^2 / mu(I) (comparison.measurement.granular)

@@ -83,12 +83,14 @@ def test_restarted_run_begins_at_the_state_with_the_shared_series(runs):
 def test_restart_gives_the_impact_of_the_run_from_t0(runs):
     restarted, full = global_signals(runs / "restarted"), global_signals(runs / "from_t0")
     # the runs differ by round-off from the state on (particle order, wall values), which
-    # the flow amplifies slowly: measured here 1e-5 (peak) and 3e-4 (plateau) apart;
-    # allowed: impact within one sample (1 ms), peak and plateau within 1 %, well
-    # inside the filtered pressure's fluctuation of several per cent
+    # the flow after impact amplifies as it does any perturbation: four realizations of
+    # the run from t = 0 (sph.realization_seed) spread 629-662 Pa (peak) and 417-430 Pa
+    # (plateau, standard deviation 1.6 %), and the restarted run falls inside (measured
+    # 0.2 % and 2.0 % from the unseeded run). Allowed: impact within one sample (1 ms),
+    # the peak within 1 %, the plateau within two realization deviations (3 %)
     assert abs(restarted["impact_time_s"] - full["impact_time_s"]) <= 1e-3 + 1e-12
     assert restarted["p_peak_pa"] == pytest.approx(full["p_peak_pa"], rel=0.01)
-    assert restarted["p_plateau_pa"] == pytest.approx(full["p_plateau_pa"], rel=0.01)
+    assert restarted["p_plateau_pa"] == pytest.approx(full["p_plateau_pa"], rel=0.03)
     cost = [json.loads((runs / r / "run.json").read_text())["particle_steps"]
             for r in ("restarted", "from_t0")]
     assert cost[0] < cost[1]

@@ -46,10 +46,12 @@ from comparison.runs.studies.common import strict_json, write_json, write_table
 from sph.particles import build_particles
 
 WALL_SENSORS = ("global", "foot", "centre", "top")
-# the shortened flume of --quick: the tiny campaign's scene of tests/comparison
+# the shortened flume of --quick: the tiny campaign's scene of tests/comparison. At
+# 12 deg the front reaches the wall at about 0.36 s (5 mm), and the undisturbed run needs
+# 0.1 s of flow behind it; the plateau rule ends the runs before the cap
 QUICK_OVERRIDES = {"scene": {"reservoir_length_m": 0.2, "obstacle_position_m": 0.45,
                              "bed_length_after_obstacle_m": 0.05},
-                   "run": {"end_time_s": 0.45, "sample_interval_s": 0.002,
+                   "run": {"end_time_s": 0.75, "sample_interval_s": 0.002,
                            "snapshot_interval_s": 0.0}}
 
 

@@ -2,7 +2,7 @@
 |u_plug / u_plug,analytic - 1|, Chen 1988), the Zhou et al. (1999) dam break (error: the
 filtered wall pressure's rms difference from the experiment over 2.5 <= t* <= 6, over
 rho g H) and a flume window (the shortened flume of the convergence study's --quick, a
-20 mm wall at 0.45 m, 0.45 s; error: the largest of the relative errors of the global
+20 mm wall at 0.45 m, capped at 0.75 s; error: the largest of the relative errors of the global
 wall sensor's P_max filtered over 5 ms, over 20 ms, and of its P_plateau, against the
 strictest run). Variants: comparison.formulas.tradeoff. Each run is a point
 (runs/<scene>/<label>/point.json, reused by a rerun); wall time is the run's own (the
@@ -87,6 +87,7 @@ def flume_case(changes):
     case = campaign.cases[0].case.with_sph(
         impact_sound_speed=changes.get("impact_sound_speed_m_s"),
         tensile_correction=changes.get("tensile_correction", 0.0),
+        continuity_wall_velocity=changes.get("continuity_wall_velocity", "slip"),
         particle_shifting=changes.get("particle_shifting", "off"),
         particle_shifting_period=changes.get("particle_shifting_period", 1))
     return _numerics(case, changes)
