@@ -24,6 +24,13 @@ def _campaign(tmp, body):
     return str(path)
 
 
+def _second_end_time_line():
+    """Line of the second of two end_time_s keys put right under [run] of the shipped
+    case: where TOML reports the duplicate."""
+    text = _mud_text()
+    return text[:text.index("[run]\n")].count("\n") + 3
+
+
 def _case_with(tmp, old, new, name="edited.toml"):
     text = _mud_text()
     assert old in text, old
@@ -88,7 +95,7 @@ CASES = [
     ("kind-in-run", lambda t: ["run", _case_with(t, "[run]\n", '[run]\nkind = "fast"\n')], 2, ["run", "unknown key", "kind"]),
     ("dem-table-in-mud", lambda t: ["run", _case_with(t, "[run]\n", "[dem]\n\n[run]\n")], 2, ["dem", "[sph]"]),
     ("material-kind-list", lambda t: ["show", _case_with(t, 'kind = "fluid"', "kind = [1]")], 2, ["material.kind", "allowed"]),
-    ("duplicate-key", lambda t: ["run", _case_with(t, "[run]\n", "[run]\nend_time_s = 1.0\nend_time_s = 2.0\n")], 2, ["not valid TOML", "line 51", "edited.toml"]),
+    ("duplicate-key", lambda t: ["run", _case_with(t, "[run]\n", "[run]\nend_time_s = 1.0\nend_time_s = 2.0\n")], 2, ["not valid TOML", f"line {_second_end_time_line()}", "edited.toml"]),
     ("case-binary", lambda t: ["run", _binary(t)], 2, ["not text", "case file"]),
     ("case-folder", lambda t: ["run", str(t)], 2, ["a folder", "case file"]),
     ("case-missing", lambda t: ["show", str(t / "nothing.toml")], 2, ["not found", "nothing.toml"]),

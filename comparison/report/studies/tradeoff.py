@@ -16,7 +16,7 @@ METHOD = (
     "|u_plug / u_plug,analytic - 1|, Chen 1988), the Zhou et al. (1999) dam break (error: "
     "the filtered wall pressure's rms difference from the experiment over 2.5 <= t* <= 6, "
     "over rho g H) and a flume window (the shortened flume of the convergence study's "
-    "--quick, a 20 mm wall at 0.45 m, 0.45 s; error: the largest of the relative errors of "
+    "--quick, a 20 mm wall at 0.45 m, capped at 0.75 s; error: the largest of the relative errors of "
     "the global wall sensor's P_max filtered over 5 ms, over 20 ms, and of its P_plateau, "
     "against the strictest run). Variants: comparison.formulas.tradeoff. Each run is a "
     "point (runs/<scene>/<label>/point.json, reused by a rerun); wall time is the run's own "
