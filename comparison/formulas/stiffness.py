@@ -1,0 +1,78 @@
+"""Whether a softer DEM normal stiffness kn leaves the measured quantities unchanged.
+
+A quantity of a variant (a softer kn) is "unchanged" against the reference (the study's
+kn) when both hold:
+
+    |m_var - m_ref| <= SIGMAS sqrt(se_ref^2 + se_var^2)    (within the seeds' noise)
+    |m_var - m_ref| <= RELATIVE |m_ref|                     (and small in itself)
+
+m: the seed ensemble's mean, se: its standard error of the mean. Both conditions are
+required: the first alone would pass any change hidden in a wide spread, the second
+alone would pass a difference the seeds resolve. A standard error that is not finite
+(one seed) leaves the first condition undecided, and an undecided quantity is not
+unchanged.
+"""
+import math
+
+SIGMAS = 2.0  # standard errors of the difference
+RELATIVE = 0.05  # fraction of the reference mean
+
+
+def unchanged(reference_mean, reference_se, variant_mean, variant_se, sigmas=SIGMAS,
+              relative=RELATIVE):
+    """True when the variant's mean is within `sigmas` standard errors of the difference
+    AND within `relative` of the reference mean (module docstring); means and standard
+    errors in the quantity's own unit. Any non-finite input gives False."""
+    values = (reference_mean, reference_se, variant_mean, variant_se)
+    if not all(isinstance(v, (int, float)) and math.isfinite(v) for v in values):
+        return False
+    difference = abs(variant_mean - reference_mean)
+    noise = math.sqrt(reference_se ** 2 + variant_se ** 2)
+    return difference <= sigmas * noise and difference <= relative * abs(reference_mean)
+
+
+def stiffness_verdicts(statistics, reference_stiffness, quantities, sigmas=SIGMAS,
+                       relative=RELATIVE):
+    """Per stiffness kn [N/m] other than the reference: whether every quantity at every
+    slope is unchanged against the reference kn at the same slope.
+
+    statistics: {(slope_deg, kn): {quantity: (mean, se)}}. Returns {kn: {"unchanged":
+    bool, "checks": [{slope_deg, quantity, reference_mean, reference_se, variant_mean,
+    variant_se, difference, relative_difference, noise, unchanged}]}}; a quantity or
+    slope missing for the variant or the reference counts as not unchanged."""
+    slopes = sorted({slope for slope, _ in statistics})
+    stiffnesses = sorted({kn for _, kn in statistics if kn != reference_stiffness})
+    verdicts = {}
+    for kn in stiffnesses:
+        checks = []
+        for slope in slopes:
+            reference = statistics.get((slope, reference_stiffness), {})
+            variant = statistics.get((slope, kn), {})
+            for quantity in quantities:
+                m_ref, se_ref = reference.get(quantity, (math.nan, math.nan))
+                m_var, se_var = variant.get(quantity, (math.nan, math.nan))
+                difference = m_var - m_ref
+                checks.append({
+                    "slope_deg": slope, "quantity": quantity,
+                    "reference_mean": m_ref, "reference_se": se_ref,
+                    "variant_mean": m_var, "variant_se": se_var,
+                    "difference": difference,
+                    "relative_difference": difference / m_ref if m_ref else math.nan,
+                    "noise": math.sqrt(se_ref ** 2 + se_var ** 2),
+                    "unchanged": unchanged(m_ref, se_ref, m_var, se_var, sigmas, relative)})
+        verdicts[kn] = {"unchanged": bool(checks) and all(c["unchanged"] for c in checks),
+                        "checks": checks}
+    return verdicts
+
+
+def chosen_stiffness(verdicts, reference_stiffness):
+    """The softest kn [N/m] that is unchanged in every quantity at every slope, walking
+    down from the reference: a kn counts only when every kn between it and the reference
+    is unchanged too (a softer kn that passes where a stiffer one failed passes by the
+    seeds' chance). The reference kn when none is."""
+    chosen = reference_stiffness
+    for kn in sorted((k for k in verdicts if k < reference_stiffness), reverse=True):
+        if not verdicts[kn]["unchanged"]:
+            break
+        chosen = kn
+    return chosen

@@ -1,0 +1,225 @@
+"""`flume study stiffness`: whether a softer DEM normal stiffness kn leaves the grain
+pair's results unchanged, so that its larger time step can be used.
+
+The scene is the quick campaign's grain group (cases/campaigns/quick.toml: the 2D
+avalanche on a small flume, a 40 d x 50 d reservoir through an 18 d aperture, the wall
+60 d past the gate, 0.45 s), its overrides applied by the campaign loader
+(cases.campaign.campaign_from_dict). Per stiffness kn [N/m] the case gets kt = kn / 2 and
+nothing else: the contact law derives the damping from the restitution and kn
+(dem_bridge.contact.contact_tables) and the time step from kn (dem_bridge.contact
+.time_step, a fixed fraction of sqrt(m_min / kn)), so each kn runs at its own step with
+the same restitution. Each (kn, seed, slope) is one pair (comparison.runs.pair, H = h /
+0.86 from its undisturbed run), run as a campaign case (comparison.runs.campaign:
+finished cases are skipped, a killed study resumes, a failure is recorded in the case's
+failure.json). Seed k of every kn is the same dem.seed (cases.seeds.ensemble_seeds
+from the case's dem.seed), so the kn differ in their contact law only.
+
+Quantities, the pair summary's own keys (comparison.measurement.flume): h
+(flow_thickness_m) and u (depth_averaged_velocity_m_s) of the undisturbed flow at the
+wall position, P_max (p_max_pa.global) and the dead-zone length L_DZ
+(dead_zone_length_m). Per (slope, kn): mean and standard error over the seeds
+(comparison.runs.ensemble.ensemble_statistics); the verdict per kn and the chosen kn:
+comparison.formulas.stiffness.
+
+Records: stiffness.csv (one row per slope, kn, seed: the quantities, time step, atom-steps
+and wall time of each run), stiffness.json (statistics, verdicts, the chosen kn, the
+machine), from which comparison.report.studies.stiffness draws stiffness.png and
+section.html.
+"""
+import json
+import math
+from pathlib import Path
+
+from cases import CaseError, load_case
+from cases.campaign import campaign_from_dict, shipped_campaign_path
+from cases.case import read_toml_file
+from cases.run_record import RunRecordError, read_run_record
+from cases.seeds import base_seed, ensemble_seeds
+from comparison.formulas.stiffness import (RELATIVE, SIGMAS, chosen_stiffness,
+                                           stiffness_verdicts)
+from comparison.measurement.machine import machine_facts, machine_line
+from comparison.runs.campaign import case_folder, case_state, run_campaign
+from comparison.runs.ensemble import ensemble_statistics, flatten
+from comparison.runs.studies.common import strict_json, write_json, write_table
+
+SCENE_CAMPAIGN = "quick"
+SCENE_GROUP = "grain"
+DEFAULT_SLOPES_DEG = (24.0, 30.0)
+DEFAULT_STIFFNESSES_N_M = (1.0e4, 3.0e3, 1.0e3)
+DEFAULT_SEEDS = 3
+TANGENTIAL_OVER_NORMAL = 0.5  # kt = kn / 2, the study's ratio
+# quantity name -> the pair summary's key (flattened) and its unit
+QUANTITIES = {"h": ("flow_thickness_m", "m"),
+              "u": ("depth_averaged_velocity_m_s", "m/s"),
+              "p_max": ("p_max_pa.global", "Pa"),
+              "l_dz": ("dead_zone_length_m", "m")}
+RUNS = ("undisturbed", "obstacle")
+
+
+def _label(value):
+    return f"{value:g}".replace(".", "p").replace("+", "").replace("-", "m")
+
+
+def scene_group():
+    """The quick campaign's grain group as written (case and overrides), the study's
+    scene."""
+    data = read_toml_file(shipped_campaign_path(SCENE_CAMPAIGN), "campaign file")
+    for group in data.get("group", []):
+        if group.get("name") == SCENE_GROUP:
+            return group
+    raise CaseError(f"campaign {SCENE_CAMPAIGN!r}: no group {SCENE_GROUP!r} (the stiffness "
+                    f"study's scene)")
+
+
+def _merge(first, second):
+    merged = {k: dict(v) for k, v in first.items()}
+    for table, values in second.items():
+        merged.setdefault(table, {}).update(values)
+    return merged
+
+
+def study_seeds(count):
+    """The dem.seed of seeds 1..count: the ensemble seeds of the scene's case."""
+    return ensemble_seeds(base_seed(load_case(scene_group()["case"])), int(count))
+
+
+def stiffness_campaign(slopes, stiffnesses, seeds, overrides=None):
+    """The study's Campaign: one case per (seed, kn [N/m], slope [deg]), seed-major so that
+    a study cut short has whole seeds; case ids kn<kn>_seed<k>_<slope>deg. overrides: more
+    case-file tables merged over the scene's (tests shorten the run with them)."""
+    group = scene_group()
+    base = _merge(group.get("overrides", {}), overrides or {})
+    groups = []
+    for k, seed in enumerate(study_seeds(seeds), start=1):
+        for kn in stiffnesses:
+            groups.append({
+                "name": f"kn{_label(kn)}_seed{k}", "case": group["case"],
+                "slopes_deg": [float(s) for s in slopes],
+                "overrides": _merge(base, {
+                    "material": {"normal_stiffness_n_m": float(kn),
+                                 "tangential_stiffness_n_m": TANGENTIAL_OVER_NORMAL * float(kn)},
+                    "dem": {"seed": int(seed)}})})
+    return campaign_from_dict({"name": "stiffness", "group": groups,
+                               "execution": {"workers": 1, "threads_per_case": 1}})
+
+
+def _run_facts(folder):
+    """Time step [s], atom-steps and wall time [s] of one run folder (NaN where absent)."""
+    try:
+        record = read_run_record(folder)
+    except RunRecordError:
+        return {"time_step_s": math.nan, "atom_steps": math.nan, "wall_time_s": math.nan}
+    dem = Path(folder) / "dem_run.json"
+    step = json.loads(dem.read_text()).get("time_step_s") if dem.exists() else None
+    atom_steps = (record.particle_steps if record.particle_steps is not None
+                  else record.particles * record.steps)
+    return {"time_step_s": float(step) if step is not None else math.nan,
+            "atom_steps": float(atom_steps), "wall_time_s": float(record.wall_time_s)}
+
+
+def collect_rows(campaign, out):
+    """One row per case: slope, kn, kt, seed index and dem.seed, status, the QUANTITIES
+    (NaN unless finished), and per run its time step, atom-steps and wall time, and the
+    pair's wall time."""
+    rows = []
+    for entry in campaign.cases:
+        folder = case_folder(out, entry.case_id)
+        state = case_state(out, entry)
+        material = entry.case.material
+        row = {"case_id": entry.case_id, "slope_deg": entry.case.scene.slope_deg,
+               "normal_stiffness_n_m": material.normal_stiffness,
+               "tangential_stiffness_n_m": material.tangential_stiffness,
+               "seed_index": int(entry.group.rsplit("_seed", 1)[1]),
+               "seed": entry.case.dem.seed, "status": state}
+        summary = (flatten(json.loads((folder / "summary.json").read_text()))
+                   if state == "finished" else {})
+        for name, (key, _) in QUANTITIES.items():
+            value = summary.get(key)
+            row[name] = float(value) if value is not None else math.nan
+        for run in RUNS:
+            for fact, value in _run_facts(folder / run).items():
+                row[f"{run}_{fact}"] = value
+        row["pair_wall_time_s"] = sum(row[f"{run}_wall_time_s"] for run in RUNS)
+        if state == "failed":
+            row["failure"] = json.loads((folder / "failure.json").read_text()).get("error")
+        rows.append(row)
+    return rows
+
+
+def statistics_of(rows):
+    """{(slope, kn): {quantity: (mean, se), ..., "n": finished seeds, wall times}} over
+    the finished rows (ensemble_statistics: sample standard deviation, se = std /
+    sqrt(n))."""
+    out = {}
+    keys = sorted({(r["slope_deg"], r["normal_stiffness_n_m"]) for r in rows})
+    for slope, kn in keys:
+        finished = [r for r in rows if r["slope_deg"] == slope and
+                    r["normal_stiffness_n_m"] == kn and r["status"] == "finished"]
+        numeric = ensemble_statistics(
+            [{k: v for k, v in r.items() if isinstance(v, (int, float))}
+             for r in finished])["numeric"]
+        entry = {"n": len(finished)}
+        for name in list(QUANTITIES) + ["pair_wall_time_s", "undisturbed_time_step_s"]:
+            stats = numeric.get(name)
+            entry[name] = ((stats["mean"], stats["sem"]) if stats else (math.nan, math.nan))
+        out[(slope, kn)] = entry
+    return out
+
+
+def run_stiffness(out, slopes=DEFAULT_SLOPES_DEG, stiffnesses=DEFAULT_STIFFNESSES_N_M,
+                  seeds=DEFAULT_SEEDS, threads=1, overrides=None, progress=False,
+                  report=print):
+    """Run (or resume) the study into out and write its records (module docstring);
+    returns the stiffness.json dict. The reference kn is the scene case's own (the
+    study's); it is run whether listed or not."""
+    out = Path(out)
+    out.mkdir(parents=True, exist_ok=True)
+    reference = float(load_case(scene_group()["case"]).material.normal_stiffness)
+    stiffnesses = sorted({float(k) for k in stiffnesses} | {reference}, reverse=True)
+    slopes = [float(s) for s in slopes]
+    facts = machine_facts(threads)
+    report(machine_line(facts))
+    campaign = stiffness_campaign(slopes, stiffnesses, seeds, overrides)
+    run_campaign(campaign, out, workers=1, threads=threads, progress=progress, report=report)
+    rows = collect_rows(campaign, out)
+    write_table(out / "stiffness.csv", rows)
+    statistics = statistics_of(rows)
+    verdicts = stiffness_verdicts(statistics, reference, list(QUANTITIES))
+    chosen = chosen_stiffness(verdicts, reference)
+    lines = []
+    for (slope, kn), entry in statistics.items():
+        lines.append(f"{slope:g} deg, kn {kn:g} N/m ({entry['n']} seeds): " + ", ".join(
+            f"{name} {entry[name][0]:.4g} +- {entry[name][1]:.2g} {QUANTITIES[name][1]}"
+            for name in QUANTITIES) + f", pair {entry['pair_wall_time_s'][0]:.4g} s")
+    for kn, verdict in verdicts.items():
+        failed = [f"{c['quantity']} at {c['slope_deg']:g} deg "
+                  f"({100 * c['relative_difference']:+.1f} %)"
+                  for c in verdict["checks"] if not c["unchanged"]]
+        lines.append(f"kn {kn:g} N/m: " + ("unchanged" if verdict["unchanged"] else
+                                           "changed or undecided: " + ", ".join(failed)))
+    lines.append(f"chosen kn: {chosen:g} N/m" + (" (the study's)" if chosen == reference
+                                                 else f" (the study's is {reference:g})"))
+    failed_cases = [r["case_id"] for r in rows if r["status"] != "finished"]
+    if failed_cases:
+        lines.append(f"not finished: {', '.join(failed_cases)}")
+    for line in lines:
+        report(line)
+    result = {
+        "study": "stiffness", "scene": f"{SCENE_CAMPAIGN}.toml group {SCENE_GROUP!r}",
+        "slopes_deg": slopes, "stiffnesses_n_m": stiffnesses, "seeds": int(seeds),
+        "reference_stiffness_n_m": reference, "overrides": overrides or {},
+        "rule": f"unchanged: |difference| <= {SIGMAS:g} sqrt(se_ref^2 + se_var^2) and "
+                f"<= {100 * RELATIVE:g} % of the reference mean, every quantity at every slope",
+        "quantities": {name: {"summary_key": key, "unit": unit}
+                       for name, (key, unit) in QUANTITIES.items()},
+        "statistics": [{"slope_deg": slope, "normal_stiffness_n_m": kn, "n": entry["n"],
+                        **{name: {"mean": entry[name][0], "se": entry[name][1]}
+                           for name in list(QUANTITIES) + ["pair_wall_time_s",
+                                                           "undisturbed_time_step_s"]}}
+                       for (slope, kn), entry in statistics.items()],
+        "verdicts": [{"normal_stiffness_n_m": kn, **v} for kn, v in verdicts.items()],
+        "chosen_stiffness_n_m": chosen, "findings": lines, "machine": facts,
+        "threads_per_case": threads}
+    write_json(out / "stiffness.json", strict_json(result))
+    report(f"results folder: {out}")
+    return result
