@@ -1,4 +1,4 @@
-"""`flume study convergence|tradeoff|stability`: the argument parsers and commands."""
+"""`flume study convergence|tradeoff|stability|stiffness`: the argument parsers and commands."""
 from pathlib import Path
 
 from cases import CaseError
@@ -98,8 +98,31 @@ def cmd_tradeoff(args):
     return 0
 
 
+def cmd_stiffness(args):
+    from comparison.cli.checking import check_out
+    from comparison.report.studies.stiffness import report_stiffness
+    from cases.campaign import SLOPE_RANGE_DEG
+    from comparison.runs.studies.stiffness import run_stiffness
+
+    slopes = _numbers(args.slopes, "--slopes")
+    low, high = SLOPE_RANGE_DEG
+    if any(not low < s < high for s in slopes):
+        raise CaseError(f"--slopes {args.slopes!r}: allowed: slopes between {low:g} and "
+                        f"{high:g} deg")
+    stiffnesses = _numbers(args.stiffnesses, "--stiffnesses")
+    if any(not k > 0 for k in stiffnesses):
+        raise CaseError(f"--stiffnesses {args.stiffnesses!r}: allowed: stiffnesses > 0 N/m")
+    out = Path(args.out or default_out("stiffness"))
+    check_out(str(out))
+    threads = set_numba_threads(args.threads or 1)
+    run_stiffness(out, slopes, stiffnesses, args.seeds, threads=threads,
+                  progress=not args.quiet)
+    report_stiffness(out)
+    return 0
+
+
 def register(sub):
-    """Add `study` and its three subcommands to the `flume` subparsers."""
+    """Add `study` and its four subcommands to the `flume` subparsers."""
     study = sub.add_parser("study", help="numerical studies: convergence to zero spacing, "
                            "speed against accuracy, where methods fail (results/studies/)")
     ssub = study.add_subparsers(dest="study", required=True)
@@ -151,3 +174,18 @@ def register(sub):
     stab.add_argument("--out", help="study folder (default results/studies/stability)")
     stab.add_argument("--threads", type=int, help="numba threads per run (default 1)")
     stab.set_defaults(func=cmd_stability)
+
+    stiff = ssub.add_parser("stiffness", help="the 2D grain pair (quick campaign scene) at "
+                            "several normal stiffnesses kn (kt = kn/2, time step from kn), "
+                            "seeds each: h, u, P_max and L_DZ against kn, and the softest "
+                            "kn that leaves them unchanged")
+    stiff.add_argument("--slopes", default="24,30", help="slopes [deg], comma-separated "
+                       "(default 24,30)")
+    stiff.add_argument("--stiffnesses", default="1e4,3e3,1e3", help="normal stiffnesses kn "
+                       "[N/m], comma-separated; the case's own (the reference) is always run "
+                       "(default 1e4,3e3,1e3)")
+    stiff.add_argument("--seeds", type=int, default=3, help="seeds per (slope, kn) (default 3)")
+    stiff.add_argument("--out", help="study folder (default results/studies/stiffness)")
+    stiff.add_argument("--threads", type=int, help="LIGGGHTS ranks per run (default 1)")
+    stiff.add_argument("--quiet", action="store_true", help="no progress bar")
+    stiff.set_defaults(func=cmd_stiffness)

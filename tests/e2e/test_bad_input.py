@@ -69,6 +69,12 @@ CASES = [
     ("stability-layers-0", lambda t: ["study", "stability", "--layers", "0"], 2, ["--layers"]),
     ("convergence-workers-0", lambda t: ["study", "convergence", "mud_flume", "--workers", "0"], 2, ["--workers"]),
     ("check-threads-0", lambda t: ["check", "settings", "--threads", "0"], 2, ["--threads"]),
+    ("stiffness-slope-90", lambda t: ["study", "stiffness", "--slopes", "24,90"], 2, ["--slopes", "'24,90'", "deg"]),
+    ("stiffness-kn-0", lambda t: ["study", "stiffness", "--stiffnesses", "1e4,0"], 2, ["--stiffnesses", "> 0 N/m"]),
+    ("stiffness-kn-text", lambda t: ["study", "stiffness", "--stiffnesses", "soft"], 2, ["--stiffnesses", "'soft'", "numbers"]),
+    ("stiffness-seeds-0", lambda t: ["study", "stiffness", "--seeds", "0"], 2, ["--seeds"]),
+    ("stiffness-threads-0", lambda t: ["study", "stiffness", "--threads", "0"], 2, ["--threads"]),
+    ("stiffness-out-is-file", lambda t: ["study", "stiffness", "--out", _file(t)], 2, ["--out", "existing file"]),
     # options that do not apply to the case
     ("spacing-for-grains", lambda t: ["run", "grain_flume", "--spacing", "0.01"], 2, ["--spacing", "0.01", "grain case"]),
     ("threads-for-grains", lambda t: ["run", "grain_flume", "--threads", "2"], 2, ["--threads", "grain case", "--ranks"]),
