@@ -115,6 +115,7 @@ def _written_record(folder, verdicts_unchanged=True):
                 "h": {"mean": 0.009, "se": 0.0003}, "u": {"mean": 0.4, "se": 0.01},
                 "p_max": {"mean": 450.0, "se": 20.0}, "l_dz": {"mean": 0.05, "se": None},
                 "pair_wall_time_s": {"mean": 300.0, "se": 5.0},
+                "pair_atom_steps": {"mean": 2e9 * math.sqrt(kn / 1e4), "se": 0.0},
                 "undisturbed_time_step_s": {"mean": 9e-7, "se": 0.0}})
     machine = {"cpu_model": "cpu", "logical_cores": 2, "physical_cores": 1,
                "memory_gib": 4.0, "numba_threads": 1, "load_average_1_5_15": [0.5, 0.5, 0.5]}

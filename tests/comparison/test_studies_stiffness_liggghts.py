@@ -65,6 +65,13 @@ def test_tiny_stiffness_study_runs_resumes_and_records(tmp_path, monkeypatch):
             record = json.loads((folder / run / "run.json").read_text())
             assert row[f"{run}_atom_steps"] == record["particles"] * record["steps"]
             assert row[f"{run}_wall_time_s"] == pytest.approx(record["wall_time_s"])
+        # a fresh cache: the undisturbed run settles the reservoir, the obstacle run reuses
+        # it, and the pair's time is its two flow runs
+        assert row["undisturbed_settle_wall_time_s"] > 0 == row["obstacle_settle_wall_time_s"]
+        assert row["pair_wall_time_s"] == pytest.approx(
+            row["undisturbed_wall_time_s"] + row["obstacle_wall_time_s"]
+            - row["undisturbed_settle_wall_time_s"])
+        assert row["pair_atom_steps"] == row["undisturbed_atom_steps"] + row["obstacle_atom_steps"]
         summary = json.loads((folder / "summary.json").read_text())
         assert row["h"] == summary["flow_thickness_m"] > 0
         assert row["u"] == summary["depth_averaged_velocity_m_s"] > 0

@@ -82,7 +82,7 @@ def report_stiffness(folder):
     table = pd.DataFrame([{"slope_deg": s["slope_deg"], "kn_n_m": s["normal_stiffness_n_m"],
                            "seeds": s["n"], "time_step_s": _number(s["undisturbed_time_step_s"]["mean"]),
                            **{f"{name}_{part}": _number(s[name][part])
-                              for name in (*PANELS, "pair_wall_time_s")
+                              for name in (*PANELS, "pair_wall_time_s", "pair_atom_steps")
                               for part in ("mean", "se")}}
                           for s in statistics])
     checks = pd.DataFrame([{"kn_n_m": v["normal_stiffness_n_m"], **c}

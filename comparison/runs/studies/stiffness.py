@@ -22,7 +22,8 @@ wall position, P_max (p_max_pa.global) and the dead-zone length L_DZ
 comparison.formulas.stiffness.
 
 Records: stiffness.csv (one row per slope, kn, seed: the quantities, time step, atom-steps
-and wall time of each run), stiffness.json (statistics, verdicts, the chosen kn, the
+and wall time of each run; the pair's wall time leaves out the reservoir's settle, which
+one (kn, seed) runs once for every slope and caches), stiffness.json (statistics, verdicts, the chosen kn, the
 machine), from which comparison.report.studies.stiffness draws stiffness.png and
 section.html.
 """
@@ -54,6 +55,8 @@ QUANTITIES = {"h": ("flow_thickness_m", "m"),
               "p_max": ("p_max_pa.global", "Pa"),
               "l_dz": ("dead_zone_length_m", "m")}
 RUNS = ("undisturbed", "obstacle")
+# the costs averaged over the seeds beside the quantities
+COSTS = ("pair_wall_time_s", "pair_atom_steps", "undisturbed_time_step_s")
 
 
 def _label(value):
@@ -104,23 +107,30 @@ def stiffness_campaign(slopes, stiffnesses, seeds, overrides=None):
 
 
 def _run_facts(folder):
-    """Time step [s], atom-steps and wall time [s] of one run folder (NaN where absent)."""
+    """Time step [s], atom-steps, wall time [s] of one run folder and the part of it spent
+    settling the reservoir (0 when the settled state came from the cache); NaN where
+    absent."""
     try:
         record = read_run_record(folder)
     except RunRecordError:
-        return {"time_step_s": math.nan, "atom_steps": math.nan, "wall_time_s": math.nan}
+        return {"time_step_s": math.nan, "atom_steps": math.nan, "wall_time_s": math.nan,
+                "settle_wall_time_s": math.nan}
     dem = Path(folder) / "dem_run.json"
-    step = json.loads(dem.read_text()).get("time_step_s") if dem.exists() else None
+    facts = json.loads(dem.read_text()) if dem.exists() else {}
+    step = facts.get("time_step_s")
+    settled = facts.get("settled") or {}
+    settle = 0.0 if settled.get("from_cache", True) else settled.get("wall_time_s", math.nan)
     atom_steps = (record.particle_steps if record.particle_steps is not None
                   else record.particles * record.steps)
     return {"time_step_s": float(step) if step is not None else math.nan,
-            "atom_steps": float(atom_steps), "wall_time_s": float(record.wall_time_s)}
+            "atom_steps": float(atom_steps), "wall_time_s": float(record.wall_time_s),
+            "settle_wall_time_s": float(settle)}
 
 
 def collect_rows(campaign, out):
     """One row per case: slope, kn, kt, seed index and dem.seed, status, the QUANTITIES
-    (NaN unless finished), and per run its time step, atom-steps and wall time, and the
-    pair's wall time."""
+    (NaN unless finished), per run its time step, atom-steps, wall time and settle time,
+    and the pair's atom-steps and wall time (its two runs, the settle left out)."""
     rows = []
     for entry in campaign.cases:
         folder = case_folder(out, entry.case_id)
@@ -139,7 +149,11 @@ def collect_rows(campaign, out):
         for run in RUNS:
             for fact, value in _run_facts(folder / run).items():
                 row[f"{run}_{fact}"] = value
-        row["pair_wall_time_s"] = sum(row[f"{run}_wall_time_s"] for run in RUNS)
+        # one settle serves every slope of a (kn, seed) and is cached: the pair's own cost
+        # is its two flow runs
+        row["pair_wall_time_s"] = sum(row[f"{run}_wall_time_s"] - row[f"{run}_settle_wall_time_s"]
+                                      for run in RUNS)
+        row["pair_atom_steps"] = sum(row[f"{run}_atom_steps"] for run in RUNS)
         if state == "failed":
             row["failure"] = json.loads((folder / "failure.json").read_text()).get("error")
         rows.append(row)
@@ -159,7 +173,7 @@ def statistics_of(rows):
             [{k: v for k, v in r.items() if isinstance(v, (int, float))}
              for r in finished])["numeric"]
         entry = {"n": len(finished)}
-        for name in list(QUANTITIES) + ["pair_wall_time_s", "undisturbed_time_step_s"]:
+        for name in list(QUANTITIES) + list(COSTS):
             stats = numeric.get(name)
             entry[name] = ((stats["mean"], stats["sem"]) if stats else (math.nan, math.nan))
         out[(slope, kn)] = entry
@@ -190,7 +204,9 @@ def run_stiffness(out, slopes=DEFAULT_SLOPES_DEG, stiffnesses=DEFAULT_STIFFNESSE
     for (slope, kn), entry in statistics.items():
         lines.append(f"{slope:g} deg, kn {kn:g} N/m ({entry['n']} seeds): " + ", ".join(
             f"{name} {entry[name][0]:.4g} +- {entry[name][1]:.2g} {QUANTITIES[name][1]}"
-            for name in QUANTITIES) + f", pair {entry['pair_wall_time_s'][0]:.4g} s")
+            for name in QUANTITIES) + f", pair {entry['pair_wall_time_s'][0]:.4g} s, "
+            f"{entry['pair_atom_steps'][0]:.3g} atom-steps, time step "
+            f"{entry['undisturbed_time_step_s'][0]:.3g} s")
     for kn, verdict in verdicts.items():
         failed = [f"{c['quantity']} at {c['slope_deg']:g} deg "
                   f"({100 * c['relative_difference']:+.1f} %)"
@@ -214,8 +230,7 @@ def run_stiffness(out, slopes=DEFAULT_SLOPES_DEG, stiffnesses=DEFAULT_STIFFNESSE
                        for name, (key, unit) in QUANTITIES.items()},
         "statistics": [{"slope_deg": slope, "normal_stiffness_n_m": kn, "n": entry["n"],
                         **{name: {"mean": entry[name][0], "se": entry[name][1]}
-                           for name in list(QUANTITIES) + ["pair_wall_time_s",
-                                                           "undisturbed_time_step_s"]}}
+                           for name in list(QUANTITIES) + list(COSTS)}}
                        for (slope, kn), entry in statistics.items()],
         "verdicts": [{"normal_stiffness_n_m": kn, **v} for kn, v in verdicts.items()],
         "chosen_stiffness_n_m": chosen, "findings": lines, "machine": facts,
