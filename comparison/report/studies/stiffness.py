@@ -16,14 +16,14 @@ METHOD = (
     "wall 60 d past the gate, 0.45 s), its overrides applied by the campaign loader "
     "(cases.campaign.campaign_from_dict). Per stiffness kn [N/m] the case gets kt = kn / "
     "2 and nothing else: the contact law derives the damping from the restitution and kn "
-    "(dem_bridge.contact.contact_tables) and the time step from kn (dem_bridge.contact "
-    ".time_step, a fixed fraction of sqrt(m_min / kn)), so each kn runs at its own step "
-    "with the same restitution. Each (kn, seed, slope) is one pair (comparison.runs.pair, "
-    "H = h / 0.86 from its undisturbed run), run as a campaign case "
-    "(comparison.runs.campaign: finished cases are skipped, a killed study resumes, a "
-    "failure is recorded in the case's failure.json). Seed k of every kn is the same "
-    "dem.seed (cases.seeds.ensemble_seeds from the case's dem.seed), so the kn "
-    "differ in their contact law only. Quantities, the pair summary's own keys "
+    "(dem_bridge.contact.contact_tables) and the time step from kn "
+    "(dem_bridge.contact.time_step, a fixed fraction of sqrt(m_min / kn)), so each kn "
+    "runs at its own step with the same restitution. Each (kn, seed, slope) is one pair "
+    "(comparison.runs.pair, H = h / 0.86 from its undisturbed run), run as a campaign "
+    "case (comparison.runs.campaign: finished cases are skipped, a killed study resumes, "
+    "a failure is recorded in the case's failure.json). Seed k of every kn is the same "
+    "dem.seed (cases.seeds.ensemble_seeds from the case's dem.seed), so the kn differ in "
+    "their contact law only. Quantities, the pair summary's own keys "
     "(comparison.measurement.flume): h (flow_thickness_m) and u "
     "(depth_averaged_velocity_m_s) of the undisturbed flow at the wall position, P_max "
     "(p_max_pa.global) and the dead-zone length L_DZ (dead_zone_length_m). Per (slope, "
@@ -80,7 +80,8 @@ def report_stiffness(folder):
     statistics = result["statistics"]
     plot_stiffness(folder / "stiffness.png", statistics, result["reference_stiffness_n_m"])
     table = pd.DataFrame([{"slope_deg": s["slope_deg"], "kn_n_m": s["normal_stiffness_n_m"],
-                           "seeds": s["n"], "time_step_s": _number(s["undisturbed_time_step_s"]["mean"]),
+                           "seeds": s["n"],
+                           "time_step_s": _number(s["undisturbed_time_step_s"]["mean"]),
                            **{f"{name}_{part}": _number(s[name][part])
                               for name in (*PANELS, "pair_wall_time_s", "pair_atom_steps")
                               for part in ("mean", "se")}}

@@ -4,15 +4,16 @@ pair's results unchanged, so that its larger time step can be used.
 The scene is the quick campaign's grain group (cases/campaigns/quick.toml: the 2D
 avalanche on a small flume, a 40 d x 50 d reservoir through an 18 d aperture, the wall
 60 d past the gate, 0.45 s), its overrides applied by the campaign loader
-(cases.campaign.campaign_from_dict). Per stiffness kn [N/m] the case gets kt = kn / 2 and
-nothing else: the contact law derives the damping from the restitution and kn
-(dem_bridge.contact.contact_tables) and the time step from kn (dem_bridge.contact
-.time_step, a fixed fraction of sqrt(m_min / kn)), so each kn runs at its own step with
-the same restitution. Each (kn, seed, slope) is one pair (comparison.runs.pair, H = h /
-0.86 from its undisturbed run), run as a campaign case (comparison.runs.campaign:
-finished cases are skipped, a killed study resumes, a failure is recorded in the case's
-failure.json). Seed k of every kn is the same dem.seed (cases.seeds.ensemble_seeds
-from the case's dem.seed), so the kn differ in their contact law only.
+(cases.campaign.campaign_from_dict). Per stiffness kn [N/m] the case gets kt = kn / 2
+and nothing else: the contact law derives the damping from the restitution and kn
+(dem_bridge.contact.contact_tables) and the time step from kn
+(dem_bridge.contact.time_step, a fixed fraction of sqrt(m_min / kn)), so each kn runs at
+its own step with the same restitution. Each (kn, seed, slope) is one pair
+(comparison.runs.pair, H = h / 0.86 from its undisturbed run), run as a campaign case
+(comparison.runs.campaign: finished cases are skipped, a killed study resumes, a failure
+is recorded in the case's failure.json). Seed k of every kn is the same dem.seed
+(cases.seeds.ensemble_seeds from the case's dem.seed), so the kn differ in their contact
+law only.
 
 Quantities, the pair summary's own keys (comparison.measurement.flume): h
 (flow_thickness_m) and u (depth_averaged_velocity_m_s) of the undisturbed flow at the
@@ -21,11 +22,11 @@ wall position, P_max (p_max_pa.global) and the dead-zone length L_DZ
 (comparison.runs.ensemble.ensemble_statistics); the verdict per kn and the chosen kn:
 comparison.formulas.stiffness.
 
-Records: stiffness.csv (one row per slope, kn, seed: the quantities, time step, atom-steps
-and wall time of each run; the pair's wall time leaves out the reservoir's settle, which
-one (kn, seed) runs once for every slope and caches), stiffness.json (statistics, verdicts, the chosen kn, the
-machine), from which comparison.report.studies.stiffness draws stiffness.png and
-section.html.
+Records: stiffness.csv (one row per slope, kn, seed: the quantities, time step,
+atom-steps and wall time of each run; the pair's wall time leaves out the reservoir's
+settle, which one (kn, seed) runs once for every slope and caches), stiffness.json
+(statistics, verdicts, the chosen kn, the machine), from which
+comparison.report.studies.stiffness draws stiffness.png and section.html.
 """
 import json
 import math
