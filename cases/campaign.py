@@ -203,6 +203,32 @@ def _group_cases(group, folder, index):
     return out
 
 
+def group_overrides(path_or_name, group_name):
+    """The override tables ({table: {key: value}}) of one group of a campaign file (a
+    path or a shipped campaign name), as written; CaseError for an unknown group."""
+    path = Path(path_or_name)
+    if not path.exists():
+        path = shipped_campaign_path(str(path_or_name))
+    data = read_toml_file(path, "campaign file")
+    groups = [g for g in data.get("group", []) if isinstance(g, dict)]
+    for group in groups:
+        if group.get("name") == group_name:
+            return {t: dict(v) for t, v in group.get("overrides", {}).items()}
+    raise CaseError(f"campaign {shown(str(path_or_name), 80)}: no group {shown(group_name)}; "
+                    f"allowed: {', '.join(str(g.get('name')) for g in groups)}")
+
+
+def case_with_overrides(reference, *overrides, folder=Path(".")):
+    """The case file `reference` (a shipped case name, or a path relative to folder) with
+    each override table set ({table: {key: value}}) merged over it key by key in turn, as
+    a campaign group's overrides are, then checked."""
+    context = f"case {shown(str(reference), 80)}"
+    table = _case_table(reference, Path(folder), context)
+    for number, extra in enumerate(overrides, start=1):
+        table = _merge(table, extra, f"{context}, overrides {number}")
+    return case_from_dict(table)
+
+
 def campaign_from_dict(data, folder=Path(".")):
     """Build a checked Campaign from a parsed campaign file."""
     _check_keys(data, TOP_KEYS, "campaign")
@@ -246,4 +272,5 @@ def load_campaign(path_or_name):
                     campaign.threads_per_case, campaign.cases, str(path))
 
 
-__all__ = ["Campaign", "CampaignCase", "campaign_from_dict", "load_campaign"]
+__all__ = ["Campaign", "CampaignCase", "campaign_from_dict", "case_with_overrides",
+           "group_overrides", "load_campaign"]

@@ -1,18 +1,24 @@
-"""`flume check restart|inflow|settings`: the mud flume's restart, inflow and settings
-checks (comparison.runs.flume_checks), one JSON object on stdout."""
+"""`flume check restart|inflow|settings|dimension`: the mud flume's restart, inflow and
+settings checks (comparison.runs.flume_checks) and the grains' 2D-against-3D-slab check
+(comparison.runs.grain_checks), one JSON object on stdout (the dimension check's progress
+and table on stderr)."""
 import json
+import sys
 from pathlib import Path
 
 from cases import CaseError
-from comparison.runs.flume_checks import CHECKS
+from comparison.runs.flume_checks import CHECKS as FLUME_CHECKS
+from comparison.runs.grain_checks import CHECKS as GRAIN_CHECKS
+from comparison.runs.grain_checks import DEFAULT_OFFSET_DEG
 
 
 def register(sub):
     """Add `flume check` to the `flume` command's subparsers."""
     parser = sub.add_parser("check", help="mud-flume checks: restart from the undisturbed "
                             "state, inflow against the reservoir, settings against the "
-                            "study's (JSON on stdout)")
-    parser.add_argument("check", choices=sorted(CHECKS))
+                            "study's; grains: dimension, 2D against the 3D slab (JSON on "
+                            "stdout)")
+    parser.add_argument("check", choices=sorted({**FLUME_CHECKS, **GRAIN_CHECKS}))
     parser.add_argument("--spacing", type=float, default=0.005, help="particle spacing [m]")
     parser.add_argument("--slope", type=float, default=12.0, help="slope [deg]")
     parser.add_argument("--out", help="results folder (default results/flume_checks_<mm>mm)")
@@ -25,11 +31,24 @@ def register(sub):
     parser.add_argument("--end-time", type=float, default=2.0,
                         help="end time (cap) of each run [s]; runs stop earlier by the "
                         "plateau rules")
+    parser.add_argument("--offset", type=float, default=DEFAULT_OFFSET_DEG,
+                        help="dimension: each model's slope theta_min + offset [deg]")
+    parser.add_argument("--seeds", type=int, default=3,
+                        help="dimension: seeds per dimension (>= 2)")
     parser.set_defaults(func=cmd_check)
 
 
 def cmd_check(args):
     """Run one check; prints its result as JSON."""
+    if args.check in GRAIN_CHECKS:
+        if args.seeds < 2:
+            raise CaseError(f"--seeds = {args.seeds!r}: allowed: >= 2 (a standard error "
+                            f"needs two seeds)")
+        out = Path(args.out or f"results/grain_{args.check}")
+        result = GRAIN_CHECKS[args.check](out, seeds=args.seeds, offset_deg=args.offset,
+                                          progress=lambda text: print(text, file=sys.stderr))
+        print(json.dumps(result, indent=1, default=float))
+        return 0
     if not args.spacing > 0:
         raise CaseError(f"--spacing = {args.spacing!r}: allowed: > 0 m")
     if not args.end_time > 0:
@@ -41,7 +60,7 @@ def cmd_check(args):
     extra = ({"sound_speeds": [float(c) for c in args.sound_speeds.split(",") if c.strip()],
               "only": [v.strip() for v in args.variants.split(",") if v.strip()] or None}
              if args.check == "settings" else {})
-    result = CHECKS[args.check](args.spacing, args.slope, out, threads=args.threads,
-                                end_time=args.end_time, **extra)
+    result = FLUME_CHECKS[args.check](args.spacing, args.slope, out, threads=args.threads,
+                                      end_time=args.end_time, **extra)
     print(json.dumps(result, indent=1, default=float))
     return 0

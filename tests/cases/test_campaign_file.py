@@ -82,3 +82,25 @@ def test_shipped_campaigns_load(name):
     materials = {c.case.solver for c in campaign.cases}
     assert materials == {"sph", "dem"}
     assert len(campaign.cases) >= 6
+
+
+def test_a_groups_overrides_over_its_case_give_the_campaigns_case():
+    from cases.campaign import case_with_overrides, group_overrides, shipped_campaign_path
+    from cases.case import read_toml_file
+
+    groups = read_toml_file(shipped_campaign_path("quick"))["group"]
+    case_of = {g["name"]: g["case"] for g in groups}
+    for entry in load_campaign("quick").cases:
+        rebuilt = case_with_overrides(case_of[entry.group], group_overrides("quick", entry.group))
+        rebuilt = rebuilt.with_scene(slope_deg=entry.case.scene.slope_deg)
+        assert rebuilt.replace(name=entry.case.name) == entry.case
+
+
+def test_overrides_apply_in_turn_and_an_unknown_group_is_refused():
+    from cases.campaign import case_with_overrides, group_overrides
+
+    case = case_with_overrides("grain_flume", {"dem": {"ranks": 1, "slab_width_m": 0.004}},
+                               {"dem": {"slab_width_m": 0.003}})
+    assert (case.dem.ranks, case.dem.slab_width) == (1, 0.003)
+    with pytest.raises(CaseError, match="no group 'nope'"):
+        group_overrides("quick", "nope")

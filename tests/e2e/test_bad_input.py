@@ -76,6 +76,7 @@ CASES = [
     ("stability-layers-0", lambda t: ["study", "stability", "--layers", "0"], 2, ["--layers"]),
     ("convergence-workers-0", lambda t: ["study", "convergence", "mud_flume", "--workers", "0"], 2, ["--workers"]),
     ("check-threads-0", lambda t: ["check", "settings", "--threads", "0"], 2, ["--threads"]),
+    ("check-dimension-seeds-1", lambda t: ["check", "dimension", "--seeds", "1", "--out", str(t / "d")], 2, ["--seeds", "two"]),
     # options that do not apply to the case
     ("spacing-for-grains", lambda t: ["run", "grain_flume", "--spacing", "0.01"], 2, ["--spacing", "0.01", "grain case"]),
     ("threads-for-grains", lambda t: ["run", "grain_flume", "--threads", "2"], 2, ["--threads", "grain case", "--ranks"]),

@@ -1,0 +1,177 @@
+"""Measured checks of the grain model, each printing its figures and writing them to
+OUT/<check>.json:
+
+  flume check dimension [--offset DEG] [--seeds N] [--out DIR]
+      the study's 2D grains (grain_avalanche_2d, dem.dimension = 2) against the quasi-2D
+      periodic 3D slab (grain_flume, dem.dimension = 3, SLAB_WIDTH_DIAMETERS wide) on
+      the quick campaign's small grain scene (its grain group's scene and run
+      overrides, applied to both cases), each at theta = its own calibrated theta_min
+      (material.friction_angle_min_deg) + offset, N seeds each (the seed ensembles of
+      comparison.runs.ensemble, one pair each by comparison.runs.pair from t = 0). Both
+      cases take the 2D case's grain material (diameter, size distribution, density,
+      stiffnesses, friction, restitution; the calibration block stays each model's own),
+      so that only the dimension differs. Per dimension the seed mean and standard
+      error of DIMENSION_QUANTITIES (the campaign table's columns,
+      comparison.measurement.tidy.case_row), and the differences 2D - 3D with their
+      combined standard error and how many standard errors apart
+      (comparison.formulas.ensemble_difference).
+
+Seeds run alternately (2D seed 1, 3D seed 1, 2D seed 2, ...), so that a stopped check
+holds both dimensions at equal seed counts; finished pairs of the same definition are
+kept and not run again. All runs on one LIGGGHTS rank; wall times are of this machine
+and its load at the time.
+"""
+import dataclasses
+import math
+from pathlib import Path
+
+
+from cases.campaign import case_with_overrides, group_overrides
+from cases.results import atomic_write_json
+from comparison.formulas.ensemble_difference import ensemble_difference
+from comparison.measurement.tidy import case_row
+from comparison.runs.ensemble import ensemble_statistics, run_seed_ensemble
+from comparison.runs.pair import run_pair
+from comparison.runs.solvers import make_solver
+
+PLANE_CASE = "grain_avalanche_2d"
+SLAB_CASE = "grain_flume"
+SCENE_CAMPAIGN, SCENE_GROUP = "quick", "grain"
+SLAB_WIDTH_DIAMETERS = 3.0
+DEFAULT_OFFSET_DEG = 8.0
+# the grain contact and size parameters; the mu(I) and h_stop calibration is each model's
+CONTACT_FIELDS = ("mean_diameter", "polydispersity", "size_classes", "particle_density",
+                  "normal_stiffness", "tangential_stiffness", "friction", "restitution")
+# (table column, label): h [m], u [m/s], Fr, P_max/P_kin, P_max/P_g, L_DZ/H
+DIMENSION_QUANTITIES = (
+    ("flow_thickness_m", "h [m]"),
+    ("depth_averaged_velocity_m_s", "u [m/s]"),
+    ("froude_depth_averaged", "Fr"),
+    ("p_max_over_p_kin", "P_max/P_kin"),
+    ("p_max_over_p_g", "P_max/P_g"),
+    ("dead_zone_length_over_obstacle_height", "L_DZ/H"),
+)
+COST_COLUMNS = ("particles", "undisturbed_wall_time_s", "obstacle_wall_time_s",
+                "pair_wall_time_s")
+
+
+def dimension_cases(offset_deg=DEFAULT_OFFSET_DEG, slab_width_diameters=SLAB_WIDTH_DIAMETERS):
+    """{"2d": case, "3d": case} on the quick campaign's grain scene, each at its own
+    theta_min + offset_deg [deg], both of the 2D case's grain material; and the
+    material parameters [SI] in which the slab case file differed ({field: [2D, 3D]})."""
+    overrides = group_overrides(SCENE_CAMPAIGN, SCENE_GROUP)
+    plane = case_with_overrides(PLANE_CASE, overrides, {"dem": {"ranks": 1}})
+    slab = case_with_overrides(SLAB_CASE, overrides, {"dem": {"ranks": 1}})
+    differed = {f: [getattr(plane.material, f), getattr(slab.material, f)]
+                for f in CONTACT_FIELDS
+                if getattr(plane.material, f) != getattr(slab.material, f)}
+    slab = slab.replace(material=dataclasses.replace(
+        slab.material, **{f: getattr(plane.material, f) for f in CONTACT_FIELDS}))
+    width = slab_width_diameters * plane.material.mean_diameter
+    slab = slab.replace(dem=dataclasses.replace(slab.dem, slab_width=width))
+    cases = {}
+    for name, case in (("2d", plane), ("3d", slab)):
+        slope = case.material.friction_angle_min_deg + offset_deg
+        cases[name] = case.with_scene(slope_deg=float(slope))
+    return cases, differed
+
+
+def _finished_pair(folder):
+    return (Path(folder) / "summary.json").exists()
+
+
+def run_dimension_ensembles(cases, out, seeds, progress=print):
+    """Run seed k of every case before seed k + 1 of any (folders out/<name>/seed_k);
+    returns {name: ensemble.json content}."""
+    solvers = {name: make_solver(case, ranks=1, progress=False, skip_finished=True)
+               for name, case in cases.items()}
+    ensembles = {}
+    for count in range(1, seeds + 1):
+        for name, case in cases.items():
+            def pair(c, folder, solver=solvers[name]):
+                # a finished pair's runs are skipped by the solver; the summaries are
+                # derived again from their records
+                return run_pair(c, folder, solver)
+            ensembles[name] = run_seed_ensemble(case, Path(out) / name, count, pair,
+                                                progress=progress)
+    return ensembles
+
+
+def dimension_rows(case, ensemble):
+    """The campaign-table rows (comparison.measurement.tidy.case_row) of an ensemble's
+    seed folders."""
+    return [case_row(folder, {"case_id": Path(folder).name, "group": case.name,
+                              "status": "finished"})
+            for folder in ensemble["folders"]]
+
+
+def dimension_result(cases, rows, differed):
+    """The check's figures from each dimension's rows: per dimension the slope, theta_min,
+    slab width, seeds, the statistics of DIMENSION_QUANTITIES and COST_COLUMNS; the
+    differences 2D - 3D."""
+    result = {"scene": f"{SCENE_CAMPAIGN} campaign, group {SCENE_GROUP}",
+              "material_differences_overridden": differed, "dimensions": {},
+              "difference_2d_minus_3d": {}}
+    stats = {}
+    for name, case in cases.items():
+        numeric = ensemble_statistics(rows[name])["numeric"]
+        stats[name] = numeric
+        result["dimensions"][name] = {
+            "case": case.name, "dimension": case.dem.dimension,
+            "slope_deg": case.scene.slope_deg,
+            "friction_angle_min_deg": case.material.friction_angle_min_deg,
+            "slab_width_m": case.dem.slab_width, "seeds": [r.get("seed") for r in rows[name]],
+            "quantities": {key: numeric.get(key) for key, _ in DIMENSION_QUANTITIES},
+            "cost": {key: numeric.get(key) for key in COST_COLUMNS},
+            "regimes": [r.get("regime") for r in rows[name]]}
+    nan = {"mean": float("nan"), "sem": float("nan")}
+    for key, _ in DIMENSION_QUANTITIES:
+        a, b = stats["2d"].get(key, nan), stats["3d"].get(key, nan)
+        result["difference_2d_minus_3d"][key] = ensemble_difference(
+            a["mean"], a["sem"], b["mean"], b["sem"]).as_dict()
+    return result
+
+
+def dimension_table(result):
+    """The result as a short text table: mean +- standard error per dimension, the
+    difference and how many standard errors apart."""
+    dims = result["dimensions"]
+    lines = [f"{'':14s} {'2D':>22s} {'3D slab':>22s} {'2D - 3D':>22s} {'n sigma':>8s}",
+             f"{'slope [deg]':14s} {dims['2d']['slope_deg']:>22.2f} "
+             f"{dims['3d']['slope_deg']:>22.2f}"]
+
+    def cell(stats):
+        if not stats:
+            return f"{'-':>22s}"
+        return f"{stats['mean']:>11.4g} +- {stats['sem']:<8.2g}"
+
+    for key, label in DIMENSION_QUANTITIES:
+        d = result["difference_2d_minus_3d"][key]
+        lines.append(f"{label:14s} {cell(dims['2d']['quantities'][key])} "
+                     f"{cell(dims['3d']['quantities'][key])} "
+                     f"{d['difference']:>11.4g} +- {d['standard_error']:<8.2g} "
+                     f"{d['standard_errors_apart']:>8.2f}")
+    for key in ("particles", "pair_wall_time_s"):
+        lines.append(f"{key:14s} {cell(dims['2d']['cost'][key])} {cell(dims['3d']['cost'][key])}")
+    return "\n".join(lines)
+
+
+def check_dimension(out, seeds=3, offset_deg=DEFAULT_OFFSET_DEG, progress=print):
+    """Run the dimension check into out (out/2d, out/3d: seed ensembles of pairs); writes
+    out/dimension.json and returns its content."""
+    if seeds < 2:
+        raise ValueError(f"--seeds = {seeds!r}: allowed: >= 2 (a standard error needs two)")
+    if not math.isfinite(offset_deg):
+        raise ValueError(f"--offset = {offset_deg!r}: allowed: a finite angle [deg]")
+    out = Path(out)
+    out.mkdir(parents=True, exist_ok=True)
+    cases, differed = dimension_cases(offset_deg)
+    ensembles = run_dimension_ensembles(cases, out, seeds, progress=progress)
+    rows = {name: dimension_rows(cases[name], ensembles[name]) for name in cases}
+    result = {"offset_deg": offset_deg, **dimension_result(cases, rows, differed)}
+    atomic_write_json(out / "dimension.json", result)
+    progress(dimension_table(result))
+    return result
+
+
+CHECKS = {"dimension": check_dimension}
