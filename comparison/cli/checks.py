@@ -21,7 +21,8 @@ def register(sub):
     parser.add_argument("check", choices=sorted({**FLUME_CHECKS, **GRAIN_CHECKS}))
     parser.add_argument("--spacing", type=float, default=0.005, help="particle spacing [m]")
     parser.add_argument("--slope", type=float, default=12.0, help="slope [deg]")
-    parser.add_argument("--out", help="results folder (default results/flume_checks_<mm>mm)")
+    parser.add_argument("--out", help="results folder (default results/flume_checks_<mm>mm; "
+                        "dimension: results/grain_dimension)")
     parser.add_argument("--threads", type=int, default=1, help="numba threads")
     parser.add_argument("--sound-speeds", default="60,90",
                         help="settings: further speeds of sound [m/s] run at our eta_max")
@@ -35,6 +36,9 @@ def register(sub):
                         help="dimension: each model's slope theta_min + offset [deg]")
     parser.add_argument("--seeds", type=int, default=3,
                         help="dimension: seeds per dimension (>= 2)")
+    parser.add_argument("--summarize", action="store_true",
+                        help="dimension: run nothing; OUT/dimension.json from the finished "
+                        "pairs in OUT")
     parser.set_defaults(func=cmd_check)
 
 
@@ -46,7 +50,8 @@ def cmd_check(args):
                             f"needs two seeds)")
         out = Path(args.out or f"results/grain_{args.check}")
         result = GRAIN_CHECKS[args.check](out, seeds=args.seeds, offset_deg=args.offset,
-                                          progress=lambda text: print(text, file=sys.stderr))
+                                          progress=lambda text: print(text, file=sys.stderr),
+                                          summarize_only=args.summarize)
         print(json.dumps(result, indent=1, default=float))
         return 0
     if not args.spacing > 0:

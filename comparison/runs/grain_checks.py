@@ -17,8 +17,11 @@ OUT/<check>.json:
       (comparison.formulas.ensemble_difference).
 
 Seeds run alternately (2D seed 1, 3D seed 1, 2D seed 2, ...), so that a stopped check
-holds both dimensions at equal seed counts; finished pairs of the same definition are
-kept and not run again. All runs on one LIGGGHTS rank; wall times are of this machine
+holds both dimensions at equal seed counts, and OUT/dimension.json is written after each
+round; finished pairs of the same definition are kept and not run again (`--summarize`
+derives the figures from the finished pairs alone). A dimension of one seed has no
+standard error of its own: its difference is then judged with the other dimension's
+seed standard deviation (one draw from an ensemble of that spread), and the JSON says so. All runs on one LIGGGHTS rank; wall times are of this machine
 and its load at the time.
 """
 import dataclasses
@@ -26,11 +29,12 @@ import math
 from pathlib import Path
 
 
+from cases import load_case
 from cases.campaign import case_with_overrides, group_overrides
 from cases.results import atomic_write_json
 from comparison.formulas.ensemble_difference import ensemble_difference
 from comparison.measurement.tidy import case_row
-from comparison.runs.ensemble import ensemble_statistics, run_seed_ensemble
+from comparison.runs.ensemble import ensemble_statistics, run_seed_ensemble, with_seed
 from comparison.runs.pair import run_pair
 from comparison.runs.solvers import make_solver
 
@@ -76,13 +80,10 @@ def dimension_cases(offset_deg=DEFAULT_OFFSET_DEG, slab_width_diameters=SLAB_WID
     return cases, differed
 
 
-def _finished_pair(folder):
-    return (Path(folder) / "summary.json").exists()
-
-
-def run_dimension_ensembles(cases, out, seeds, progress=print):
-    """Run seed k of every case before seed k + 1 of any (folders out/<name>/seed_k);
-    returns {name: ensemble.json content}."""
+def run_dimension_ensembles(cases, out, seeds, progress=print, after_each=None):
+    """Run seed k of every case before seed k + 1 of any (folders out/<name>/seed_k),
+    calling after_each() once a seed of each case has finished; returns {name:
+    ensemble.json content}."""
     solvers = {name: make_solver(case, ranks=1, progress=False, skip_finished=True)
                for name, case in cases.items()}
     ensembles = {}
@@ -94,27 +95,51 @@ def run_dimension_ensembles(cases, out, seeds, progress=print):
                 return run_pair(c, folder, solver)
             ensembles[name] = run_seed_ensemble(case, Path(out) / name, count, pair,
                                                 progress=progress)
+            if after_each is not None and len(ensembles) == len(cases):
+                after_each()
     return ensembles
 
 
-def dimension_rows(case, ensemble):
-    """The campaign-table rows (comparison.measurement.tidy.case_row) of an ensemble's
-    seed folders."""
-    return [case_row(folder, {"case_id": Path(folder).name, "group": case.name,
-                              "status": "finished"})
-            for folder in ensemble["folders"]]
+def dimension_rows(case, folder, progress=print):
+    """The campaign-table rows (comparison.measurement.tidy.case_row) of the finished
+    pairs under folder (its seed_k folders) that are runs of case with some seed; a pair
+    of another definition (another offset, say) is left out, and said."""
+    rows = []
+    numbered = [p for p in Path(folder).glob("seed_*") if p.name[5:].isdigit()]
+    for seed_folder in sorted(numbered, key=lambda p: int(p.name[5:])):
+        if not (seed_folder / "summary.json").exists():
+            continue
+        ran = load_case(seed_folder / "undisturbed" / "case.toml")
+        if ran.dem is None or with_seed(case, ran.dem.seed) != ran:
+            progress(f"{seed_folder}: a pair of another definition; left out")
+            continue
+        rows.append(case_row(seed_folder, {"case_id": seed_folder.name, "group": case.name,
+                                           "status": "finished"}))
+    return rows
+
+
+def _spread_for_difference(stats, other):
+    """(standard error [unit], how it was found) of one dimension's mean: its own
+    standard error, or for a single seed the other dimension's seed standard deviation
+    (one draw from an ensemble of that spread)."""
+    if stats.get("n", 0) >= 2:
+        return stats["sem"], "own seeds"
+    if stats.get("n", 0) == 1 and other.get("n", 0) >= 2:
+        return other["std"], "one seed: the other dimension's seed standard deviation"
+    return float("nan"), "none"
 
 
 def dimension_result(cases, rows, differed):
     """The check's figures from each dimension's rows: per dimension the slope, theta_min,
     slab width, seeds, the statistics of DIMENSION_QUANTITIES and COST_COLUMNS; the
-    differences 2D - 3D."""
+    differences 2D - 3D (ensemble_difference; a dimension of one seed takes the other's
+    seed standard deviation as its standard error, and says so)."""
     result = {"scene": f"{SCENE_CAMPAIGN} campaign, group {SCENE_GROUP}",
               "material_differences_overridden": differed, "dimensions": {},
               "difference_2d_minus_3d": {}}
     stats = {}
     for name, case in cases.items():
-        numeric = ensemble_statistics(rows[name])["numeric"]
+        numeric = ensemble_statistics(rows[name])["numeric"] if rows[name] else {}
         stats[name] = numeric
         result["dimensions"][name] = {
             "case": case.name, "dimension": case.dem.dimension,
@@ -124,11 +149,14 @@ def dimension_result(cases, rows, differed):
             "quantities": {key: numeric.get(key) for key, _ in DIMENSION_QUANTITIES},
             "cost": {key: numeric.get(key) for key in COST_COLUMNS},
             "regimes": [r.get("regime") for r in rows[name]]}
-    nan = {"mean": float("nan"), "sem": float("nan")}
+    nan = {"n": 0, "mean": float("nan"), "sem": float("nan"), "std": float("nan")}
     for key, _ in DIMENSION_QUANTITIES:
         a, b = stats["2d"].get(key, nan), stats["3d"].get(key, nan)
-        result["difference_2d_minus_3d"][key] = ensemble_difference(
-            a["mean"], a["sem"], b["mean"], b["sem"]).as_dict()
+        (sem_a, how_a), (sem_b, how_b) = _spread_for_difference(a, b), \
+            _spread_for_difference(b, a)
+        result["difference_2d_minus_3d"][key] = {
+            **ensemble_difference(a["mean"], sem_a, b["mean"], sem_b).as_dict(),
+            "standard_error_2d": how_a, "standard_error_3d": how_b}
     return result
 
 
@@ -138,7 +166,8 @@ def dimension_table(result):
     dims = result["dimensions"]
     lines = [f"{'':14s} {'2D':>22s} {'3D slab':>22s} {'2D - 3D':>22s} {'n sigma':>8s}",
              f"{'slope [deg]':14s} {dims['2d']['slope_deg']:>22.2f} "
-             f"{dims['3d']['slope_deg']:>22.2f}"]
+             f"{dims['3d']['slope_deg']:>22.2f}",
+             f"{'seeds':14s} {len(dims['2d']['seeds']):>22d} {len(dims['3d']['seeds']):>22d}"]
 
     def cell(stats):
         if not stats:
@@ -156,20 +185,35 @@ def dimension_table(result):
     return "\n".join(lines)
 
 
-def check_dimension(out, seeds=3, offset_deg=DEFAULT_OFFSET_DEG, progress=print):
-    """Run the dimension check into out (out/2d, out/3d: seed ensembles of pairs); writes
-    out/dimension.json and returns its content."""
+def summarize_dimension(out, offset_deg=DEFAULT_OFFSET_DEG, progress=print):
+    """Derive out/dimension.json from the finished pairs under out/2d and out/3d (runs
+    nothing); returns its content."""
+    out = Path(out)
+    cases, differed = dimension_cases(offset_deg)
+    rows = {name: dimension_rows(case, out / name, progress) for name, case in cases.items()}
+    result = {"offset_deg": offset_deg, **dimension_result(cases, rows, differed)}
+    atomic_write_json(out / "dimension.json", result)
+    return result
+
+
+def check_dimension(out, seeds=3, offset_deg=DEFAULT_OFFSET_DEG, progress=print,
+                    summarize_only=False):
+    """Run the dimension check into out (out/2d, out/3d: seed ensembles of pairs);
+    writes out/dimension.json after each round of seeds (a stopped check keeps its
+    figures) and returns its content. summarize_only: run nothing, derive it from the
+    finished pairs."""
     if seeds < 2:
         raise ValueError(f"--seeds = {seeds!r}: allowed: >= 2 (a standard error needs two)")
     if not math.isfinite(offset_deg):
         raise ValueError(f"--offset = {offset_deg!r}: allowed: a finite angle [deg]")
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
-    cases, differed = dimension_cases(offset_deg)
-    ensembles = run_dimension_ensembles(cases, out, seeds, progress=progress)
-    rows = {name: dimension_rows(cases[name], ensembles[name]) for name in cases}
-    result = {"offset_deg": offset_deg, **dimension_result(cases, rows, differed)}
-    atomic_write_json(out / "dimension.json", result)
+    if not summarize_only:
+        cases, _ = dimension_cases(offset_deg)
+        run_dimension_ensembles(cases, out, seeds, progress=progress,
+                                after_each=lambda: summarize_dimension(out, offset_deg,
+                                                                       progress))
+    result = summarize_dimension(out, offset_deg, progress)
     progress(dimension_table(result))
     return result
 

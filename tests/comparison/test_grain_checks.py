@@ -87,4 +87,42 @@ def test_figures_from_known_rows():
     assert result["dimensions"]["3d"]["seeds"] == [23, 24]
     assert result["dimensions"]["2d"]["cost"]["pair_wall_time_s"]["mean"] == pytest.approx(20.0)
     table = dimension_table(result)
-    assert len(table.splitlines()) == 2 + len(DIMENSION_QUANTITIES) + 2
+    assert len(table.splitlines()) == 3 + len(DIMENSION_QUANTITIES) + 2
+
+
+def test_a_dimension_of_one_seed_takes_the_others_seed_spread():
+    cases, _ = dimension_cases()
+    rows = {"2d": _rows([1.0, 1.0, 1.0], 11), "3d": _rows([0.0], 23)}  # 2D: 1, 2, 3
+    d = dimension_result(cases, rows, {})["difference_2d_minus_3d"][DIMENSION_QUANTITIES[1][0]]
+    # the single 3D value is one draw of spread std_2D = 1: se = sqrt(1/3 + 1)
+    se = math.sqrt(1.0 / 3.0 + 1.0)
+    assert (d["difference"], d["standard_error"]) == pytest.approx((2.0, se), rel=1e-12)
+    assert d["standard_error_2d"] == "own seeds" and "one seed" in d["standard_error_3d"]
+    none = dimension_result(cases, {"2d": _rows([1.0], 11), "3d": []}, {})
+    assert math.isnan(none["difference_2d_minus_3d"]["flow_thickness_m"]["standard_errors_apart"])
+
+
+def test_only_pairs_of_the_checks_definition_are_read(tmp_path):
+    import json
+
+    from cases.results import SUMMARY_SCHEMA_VERSION
+    from comparison.runs.ensemble import with_seed
+    from comparison.runs.grain_checks import dimension_rows
+
+    case = dimension_cases()[0]["2d"]
+    summary = {"schema_version": SUMMARY_SCHEMA_VERSION, "material": "grain",
+               "flow_thickness_m": 0.01, "depth_averaged_velocity_m_s": 0.4}
+    for k, ran in ((1, with_seed(case, 10007)), (2, case.with_scene(slope_deg=30.0)),
+                   (10, with_seed(case, 10009))):
+        folder = tmp_path / f"seed_{k}"
+        for run in ("undisturbed", "obstacle"):
+            (folder / run).mkdir(parents=True)
+            (folder / run / "case.toml").write_text(ran.to_toml())
+        (folder / "summary.json").write_text(json.dumps(summary))
+    (tmp_path / "seed_3").mkdir()  # unfinished: no summary
+    said = []
+    rows = dimension_rows(case, tmp_path, progress=said.append)
+    assert [r["case_id"] for r in rows] == ["seed_1", "seed_10"]
+    assert [r["seed"] for r in rows] == [10007, 10009]
+    assert rows[0]["flow_thickness_m"] == 0.01
+    assert len(said) == 1 and "seed_2" in said[0]
