@@ -197,26 +197,40 @@ def rectangle_faces(rectangle, skip_bed=True):
     return faces
 
 
+# LIGGGHTS 3.8 aborts the flow run's setup ("assertion failed
+# (./src/region_neighbor_list_I.h:165)") with a mesh facet much longer than the slab is
+# wide: the quick campaign's 18 d gate, 42 mm of face across a 3 mm slab, failed; 22 mm
+# ran, and so did the same face as 5 mm strips. Faces longer than this many slab widths
+# are cut into equal strips.
+FACE_STRIP_MAX_WIDTHS = 5.0
+
+
 def stl_text(name, rectangle, slab_width, skip_bed=True):
     """ASCII STL [m] of a flume-axes rectangle extruded across y in [0, slab_width].
 
-    Each face is two triangles wound counter-clockwise seen from outside (the
-    normal points out of the solid); the faces at y = 0 and y = slab_width are
-    omitted (the slab is periodic there).
+    A face longer than FACE_STRIP_MAX_WIDTHS slab widths is cut along its length into the
+    fewest equal strips no longer than that; each strip is two triangles wound
+    counter-clockwise seen from outside (the normal points out of the solid); the faces
+    at y = 0 and y = slab_width are omitted (the slab is periodic there).
     """
     lines = [f"solid {name}"]
     for _, (x0, z0), (x1, z1), (nx, nz) in rectangle_faces(rectangle, skip_bed):
-        a = (x0, 0.0, z0)
-        b = (x1, 0.0, z1)
-        c = (x1, slab_width, z1)
-        e = (x0, slab_width, z0)
-        for triangle in ((a, b, c), (a, c, e)):
-            lines.append(f"  facet normal {nx:.9g} 0 {nz:.9g}")
-            lines.append("    outer loop")
-            for vx, vy, vz in triangle:
-                lines.append(f"      vertex {vx:.9g} {vy:.9g} {vz:.9g}")
-            lines.append("    endloop")
-            lines.append("  endfacet")
+        length = math.hypot(x1 - x0, z1 - z0)
+        strips = max(1, math.ceil(length / (FACE_STRIP_MAX_WIDTHS * slab_width) - 1e-9))
+        for k in range(strips):
+            xa, za = x0 + (x1 - x0) * k / strips, z0 + (z1 - z0) * k / strips
+            xb, zb = x0 + (x1 - x0) * (k + 1) / strips, z0 + (z1 - z0) * (k + 1) / strips
+            a = (xa, 0.0, za)
+            b = (xb, 0.0, zb)
+            c = (xb, slab_width, zb)
+            e = (xa, slab_width, za)
+            for triangle in ((a, b, c), (a, c, e)):
+                lines.append(f"  facet normal {nx:.9g} 0 {nz:.9g}")
+                lines.append("    outer loop")
+                for vx, vy, vz in triangle:
+                    lines.append(f"      vertex {vx:.9g} {vy:.9g} {vz:.9g}")
+                lines.append("    endloop")
+                lines.append("  endfacet")
     lines.append(f"endsolid {name}")
     return "\n".join(lines) + "\n"
 

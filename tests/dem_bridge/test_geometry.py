@@ -111,3 +111,23 @@ def test_settle_box_ignores_slope_obstacle_and_chute(tiny_case):
     assert settle_box(other) == settle_box(tiny_case)
     wider = tiny_case.replace(dem=dataclasses.replace(tiny_case.dem, slab_width=0.004))
     assert settle_box(wider) != settle_box(tiny_case)
+
+
+def test_a_face_much_longer_than_the_slab_is_wide_is_cut_into_strips(tiny_case):
+    from dem_bridge.geometry import FACE_STRIP_MAX_WIDTHS
+
+    width = tiny_case.dem.slab_width
+    # a gate 14 slab widths tall: each vertical face in 3 strips, the top and bottom whole
+    gate = Rectangle(0.01, 0.012, 0.002, 0.002 + 14 * width)
+    facets = parse_stl(stl_text("gate", gate, width))
+    assert len(facets) == 2 * (3 + 1 + 3 + 1)
+    for normal, vertices in facets:
+        winding = np.cross(vertices[1] - vertices[0], vertices[2] - vertices[0])
+        np.testing.assert_allclose(winding / np.linalg.norm(winding), normal, atol=1e-12)
+        extent = np.ptp(vertices[:, [0, 2]], axis=0).max()
+        assert extent <= FACE_STRIP_MAX_WIDTHS * width + 1e-12
+        # every strip lies in its face's plane
+        if abs(normal[0]) == 1.0:
+            assert np.ptp(vertices[:, 0]) == pytest.approx(0.0, abs=1e-15)
+    area = sum(0.5 * np.linalg.norm(np.cross(v[1] - v[0], v[2] - v[0])) for _, v in facets)
+    assert area == pytest.approx(2 * (gate.width + gate.height) * width, rel=1e-12)
