@@ -82,6 +82,7 @@ CASES = [
     ("stiffness-seeds-0", lambda t: ["study", "stiffness", "--seeds", "0"], 2, ["--seeds"]),
     ("stiffness-threads-0", lambda t: ["study", "stiffness", "--threads", "0"], 2, ["--threads"]),
     ("stiffness-out-is-file", lambda t: ["study", "stiffness", "--out", _file(t)], 2, ["--out", "existing file"]),
+    ("check-dimension-seeds-1", lambda t: ["check", "dimension", "--seeds", "1", "--out", str(t / "d")], 2, ["--seeds", "two"]),
     # options that do not apply to the case
     ("spacing-for-grains", lambda t: ["run", "grain_flume", "--spacing", "0.01"], 2, ["--spacing", "0.01", "grain case"]),
     ("threads-for-grains", lambda t: ["run", "grain_flume", "--threads", "2"], 2, ["--threads", "grain case", "--ranks"]),
