@@ -203,9 +203,9 @@ def _group_cases(group, folder, index):
     return out
 
 
-def group_overrides(path_or_name, group_name):
-    """The override tables ({table: {key: value}}) of one group of a campaign file (a
-    path or a shipped campaign name), as written; CaseError for an unknown group."""
+def campaign_group(path_or_name, group_name):
+    """One [[group]] table of a campaign file (a path or a shipped campaign name), as
+    written; CaseError for an unknown group."""
     path = Path(path_or_name)
     if not path.exists():
         path = shipped_campaign_path(str(path_or_name))
@@ -213,9 +213,16 @@ def group_overrides(path_or_name, group_name):
     groups = [g for g in data.get("group", []) if isinstance(g, dict)]
     for group in groups:
         if group.get("name") == group_name:
-            return {t: dict(v) for t, v in group.get("overrides", {}).items()}
+            return group
     raise CaseError(f"campaign {shown(str(path_or_name), 80)}: no group {shown(group_name)}; "
                     f"allowed: {', '.join(str(g.get('name')) for g in groups)}")
+
+
+def group_overrides(path_or_name, group_name):
+    """The override tables ({table: {key: value}}) of one group of a campaign file, as
+    written (campaign_group)."""
+    group = campaign_group(path_or_name, group_name)
+    return {t: dict(v) for t, v in group.get("overrides", {}).items()}
 
 
 def case_with_overrides(reference, *overrides, folder=Path(".")):
@@ -272,5 +279,5 @@ def load_campaign(path_or_name):
                     campaign.threads_per_case, campaign.cases, str(path))
 
 
-__all__ = ["Campaign", "CampaignCase", "campaign_from_dict", "case_with_overrides",
+__all__ = ["Campaign", "CampaignCase", "campaign_from_dict", "campaign_group", "case_with_overrides",
            "group_overrides", "load_campaign"]

@@ -32,9 +32,8 @@ import json
 import math
 from pathlib import Path
 
-from cases import CaseError, load_case
-from cases.campaign import campaign_from_dict, shipped_campaign_path
-from cases.case import read_toml_file
+from cases import load_case
+from cases.campaign import campaign_from_dict, campaign_group
 from cases.run_record import RunRecordError, read_run_record
 from cases.seeds import base_seed, ensemble_seeds
 from comparison.formulas.stiffness import (RELATIVE, SIGMAS, chosen_stiffness,
@@ -67,12 +66,7 @@ def _label(value):
 def scene_group():
     """The quick campaign's grain group as written (case and overrides), the study's
     scene."""
-    data = read_toml_file(shipped_campaign_path(SCENE_CAMPAIGN), "campaign file")
-    for group in data.get("group", []):
-        if group.get("name") == SCENE_GROUP:
-            return group
-    raise CaseError(f"campaign {SCENE_CAMPAIGN!r}: no group {SCENE_GROUP!r} (the stiffness "
-                    f"study's scene)")
+    return campaign_group(SCENE_CAMPAIGN, SCENE_GROUP)
 
 
 def _merge(first, second):
