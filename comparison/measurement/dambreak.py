@@ -8,7 +8,7 @@ import numpy as np
 import pandas as pd
 
 from cases.constants import GRAVITY
-from comparison.measurement.reference_data import read_table
+from comparison.measurement.reference_data import DataNotFound, data_file, read_table
 from comparison.measurement.signals import moving_average
 
 
@@ -26,6 +26,11 @@ DEPTH_END_STAR = 6.0
 PRESSURE_WINDOW_STAR = (2.5, 6.0)
 NOISE_WINDOW_STAR = (3.5, 5.0)
 FILTER_SENSITIVITY_S = (0.001, 0.005, 0.01, 0.02)  # reported beside the stated filter
+# Marrone et al.'s (2011) delta-SPH, digitised (the folder's SOURCE.md): H/dx of its curves
+PUBLISHED_FOLDER = "marrone2011_trixiparticles"
+PUBLISHED_RESOLUTIONS = (40, 80, 320)
+# De Courcy et al.'s (2024) delta-SPH at the same 0.16 m probe (the folder's SOURCE.md)
+SECOND_PUBLISHED_FOLDER = "decourcy2024_trixiparticles"
 
 
 def time_star(t, height):
@@ -64,6 +69,81 @@ def reference_method_errors(height=0.6, density=1000.0):
     keys = {"h1": "vof_h1_rms_error_m", "h2": "vof_h2_rms_error_m", "p2": "vof_p_rms_error_pa"}
     return {keys[name]: rms_error(vof[name][0], vof[name][1], exp[name][1], exp[name][2], *win)
             for name, win in windows.items()}
+
+
+def published_scheme(height=0.6, density=1000.0):
+    """Marrone et al.'s (2011) delta-SPH wall pressure at the 0.16 m transducer and the
+    experiment as digitised from the same figure (PUBLISHED_FOLDER/p1_pressure.csv):
+    dict with 'time_star' [-], 'experiment' [Pa] and, per H/dx in PUBLISHED_RESOLUTIONS,
+    that curve [Pa]. DataNotFound if the file is missing, lacks a column or holds a
+    non-finite number."""
+    path = data_file(PUBLISHED_FOLDER, "p1_pressure.csv")
+    try:
+        table = pd.read_csv(path)
+        columns = ["time", "exp"] + [f"h{n}" for n in PUBLISHED_RESOLUTIONS]
+        values = table[columns].to_numpy(dtype=np.float64)
+    except (KeyError, ValueError, UnicodeDecodeError, pd.errors.ParserError) as err:
+        raise DataNotFound(f"reference data file {path}: not the digitised table "
+                           f"(columns time, exp, h40, h80, h320): {err}") from err
+    if values.size == 0 or not np.isfinite(values).all():
+        raise DataNotFound(f"reference data file {path}: empty or non-finite entries")
+    scale = density * GRAVITY * height
+    out = {"time_star": values[:, 0], "experiment": values[:, 1] * scale}
+    for k, n in enumerate(PUBLISHED_RESOLUTIONS):
+        out[n] = values[:, 2 + k] * scale
+    return out
+
+
+def second_published_scheme(height=0.6, density=1000.0):
+    """De Courcy et al.'s (2024) delta-SPH wall pressure at 0.16 m, digitised
+    (SECOND_PUBLISHED_FOLDER/p4_pressure.csv): (t* [-], p [Pa])."""
+    table = read_table(SECOND_PUBLISHED_FOLDER, "p4_pressure.csv")
+    return table[:, 0], table[:, 1] * density * GRAVITY * height
+
+
+def nearest_published_resolution(height, spacing):
+    """The H/dx of PUBLISHED_RESOLUTIONS nearest (in log) to this run's H / spacing."""
+    ratio = height / spacing
+    return min(PUBLISHED_RESOLUTIONS, key=lambda n: abs(math.log(n / ratio)))
+
+
+def published_scheme_errors(t_star, p_filtered, height, spacing, density=1000.0,
+                            window=PRESSURE_WINDOW_STAR):
+    """Our filtered transducer series (t* [-], p [Pa]) beside Marrone et al.'s digitised
+    curves, rms over `window` on that figure's abscissae [Pa]:
+    published_h_over_dx (their curve nearest in resolution), p_rms_error_vs_published_pa
+    (ours against that curve), p_rms_error_on_published_samples_pa (ours against the
+    experiment as digitised there, the same samples), published_p_rms_error_pa (each of
+    their curves against that experiment: the scale the issue's 'within about 0.1 rho g H'
+    refers to) and published_p_mean_error_pa (their mean offset); and against De Courcy
+    et al.'s (2024) curve at the same probe: p_rms_error_vs_second_published_pa, and
+    published_schemes_rms_difference_pa (Marrone's curve against De Courcy's, how far the
+    two published solutions lie apart)."""
+    ref = published_scheme(height, density)
+    n = nearest_published_resolution(height, spacing)
+    t_ref = ref["time_star"]
+    errors = {k: rms_error(t_ref, ref[k], t_ref, ref["experiment"], *window)
+              for k in PUBLISHED_RESOLUTIONS}
+    keep = (t_ref >= window[0]) & (t_ref <= window[1])
+    means = {k: float(np.mean(ref[k][keep] - ref["experiment"][keep]))
+             for k in PUBLISHED_RESOLUTIONS}
+    t_star, p_filtered = np.asarray(t_star), np.asarray(p_filtered)
+    t_second, p_second = second_published_scheme(height, density)
+    return {
+        "published_scheme": "Marrone et al. 2011 delta-SPH (digitised, TrixiParticles.jl)",
+        "published_h_over_dx": n,
+        "h_over_dx": height / spacing,
+        "p_rms_error_vs_published_pa": rms_error(t_star, p_filtered, t_ref, ref[n], *window),
+        "p_rms_error_on_published_samples_pa": rms_error(t_star, p_filtered, t_ref,
+                                                         ref["experiment"], *window),
+        "published_p_rms_error_pa": {str(k): v for k, v in errors.items()},
+        "published_p_mean_error_pa": {str(k): v for k, v in means.items()},
+        # the second published scheme at the same probe, on its own abscissae
+        "p_rms_error_vs_second_published_pa": rms_error(t_star, p_filtered, t_second, p_second,
+                                                         *window),
+        "published_schemes_rms_difference_pa": rms_error(t_ref, ref[n], t_second, p_second,
+                                                         *window),
+    }
 
 
 def first_rise(t_star, p, threshold, hold=RISE_HOLD_STAR):
@@ -211,5 +291,9 @@ def analyse(case, t, columns):
         out["p_interp_noise_peak_to_peak_filtered_pa"] = p2p(p_interp)
         out["first_impact_time_star_interp"] = first_rise(t_star, columns["p2_interp"],
                                                           threshold)
+        # the published low-noise scheme's curve beside ours, on the face reading
+        out.update({f"interp_{k}" if k.startswith("p_") else k: v for k, v in
+                    published_scheme_errors(t_star, p_interp, height,
+                                            case.sph.particle_spacing, rho).items()})
     filtered = {"p2_box_filtered": p_box, "p2_wall_filtered": p_wall}
     return out, t_star, filtered

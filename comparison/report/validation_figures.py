@@ -10,7 +10,9 @@ from cases import load_case
 from comparison.measurement.collapse import (DATA_END_STAR, HIRT_NICHOLS_VOF, KOSHIZUKA_OKA,
                                              KOSHIZUKA_OKA_MPS, MARTIN_MOYCE)
 from comparison.measurement.dambreak import (DEPTH_END_STAR, FILTER_WINDOW_S,
-                                             PRESSURE_WINDOW_STAR, experiment, vof_reference)
+                                             PRESSURE_WINDOW_STAR, experiment, published_scheme,
+                                             second_published_scheme,
+                                             vof_reference)
 from comparison.measurement.film import analytic_profile
 from comparison.measurement.reference_data import read_table
 from comparison.measurement.signals import moving_average
@@ -105,6 +107,11 @@ def _plot_all(out_dir, case, t_star, columns, summary):
                 "-", lw=1.0, label="face interpolation (Shepard), same filter")
     ax.plot(exp["p2"][1], exp["p2"][2], "ko", ms=3, label="Zhou et al. 1999 (t_raw - 3.41 s)")
     ax.plot(vof["p2"][0], vof["p2"][1], "k--", lw=0.8, label="Abdolmaleki et al. 2004 (VOF)")
+    if "published_h_over_dx" in summary:  # Marrone et al.'s delta-SPH, their own time origin
+        n = summary["published_h_over_dx"]
+        published = published_scheme(height, case.material.density)
+        ax.plot(published["time_star"], published[n], "-", color="m", lw=1.0,
+                label=f"Marrone et al. 2011 delta-SPH, H/dx = {n} (digitised)")
     ax.axvspan(*PRESSURE_WINDOW_STAR, color="y", alpha=0.1)
     ax.set_xlim(0.0, max(t_end, 1.0))
     ax.set_xlabel("t* = t sqrt(g/H)")
@@ -115,6 +122,37 @@ def _plot_all(out_dir, case, t_star, columns, summary):
                  f"-{summary['pressure_window_star'][1]:.2f}", fontsize=9)
     ax.legend(fontsize=7)
     save(fig, "p2.png")
+
+    if "published_h_over_dx" in summary and "p2_interp" in columns:
+        # our face reading beside the published low-noise scheme's curve, on its scale
+        n = summary["published_h_over_dx"]
+        published = published_scheme(height, case.material.density)
+        scale = summary["rho_g_h_pa"]
+        fig, ax = plt.subplots(figsize=(6, 4))
+        ax.plot(t_star, moving_average(columns["p2_interp"], summary["filter_window_samples"])
+                / scale, "-", lw=1.0, label=f"{label}: face interpolation, "
+                f"{1e3 * FILTER_WINDOW_S:g} ms moving average (H/dx = {summary['h_over_dx']:.0f})")
+        ax.plot(published["time_star"], published[n] / scale, "-", color="m", lw=1.0,
+                label=f"Marrone et al. 2011 delta-SPH, H/dx = {n} (digitised)")
+        t_second, p_second = second_published_scheme(height, case.material.density)
+        ax.plot(t_second, p_second / scale, "-", color="c", lw=1.0,
+                label="De Courcy et al. 2024 delta-SPH, H/dx = 400 (digitised)")
+        ax.plot(published["time_star"], published["experiment"] / scale, "k.", ms=2,
+                label="experiment, as digitised in the same figure")
+        ax.axvspan(*PRESSURE_WINDOW_STAR, color="y", alpha=0.1)
+        ax.set_xlim(2.0, max(t_end, 2.5))
+        ax.set_ylim(-0.2, 1.2)
+        ax.set_xlabel("t* = t sqrt(g/H)")
+        ax.set_ylabel("P2 pressure / (rho g H)")
+        ax.set_title(f"rms over t* {PRESSURE_WINDOW_STAR[0]:g}-{PRESSURE_WINDOW_STAR[1]:g}: "
+                     f"ours vs theirs {summary['interp_p_rms_error_vs_published_pa'] / scale:.3f}, "
+                     f"ours vs exp {summary['interp_p_rms_error_on_published_samples_pa'] / scale:.3f}, "
+                     f"theirs vs exp {summary['published_p_rms_error_pa'][str(n)] / scale:.3f};\n"
+                     f"ours vs De Courcy et al. "
+                     f"{summary['interp_p_rms_error_vs_second_published_pa'] / scale:.3f}",
+                     fontsize=8)
+        ax.legend(fontsize=7)
+        save(fig, "p2_published.png")
 
     fig, ax = plt.subplots(figsize=(6, 4))
     scene = case.scene

@@ -159,3 +159,51 @@ def test_vof_reference_against_the_experiment():
     assert errors["vof_h2_rms_error_m"] == pytest.approx(direct, rel=1e-12)
     assert set(errors) == {"vof_h1_rms_error_m", "vof_h2_rms_error_m", "vof_p_rms_error_pa"}
     assert all(np.isfinite(value) and value > 0 for value in errors.values())
+
+
+@pytest.mark.unit
+def test_published_scheme_digitised_experiment_is_the_zhou_record():
+    # SOURCE.md's claim that Marrone et al.'s figure shows the same transducer record as
+    # zhou1999_openmps/p2.csv: same plateau (3.5 <= t* <= 5) within 5 %, same first rise
+    # within 0.1 t* (the two time origins differ by a few hundredths)
+    published, exp = dambreak.published_scheme(), dambreak.experiment()
+    lo, hi = dambreak.NOISE_WINDOW_STAR
+    def plateau(t, p):
+        keep = (t >= lo) & (t <= hi)
+        return float(np.mean(p[keep]))
+    assert plateau(published["time_star"], published["experiment"]) == pytest.approx(
+        plateau(exp["p2"][1], exp["p2"][2]), rel=0.05)
+    threshold = dambreak.RISE_FRACTION * RHO_G_H
+    rise_published = dambreak.first_rise(published["time_star"], published["experiment"],
+                                         threshold)
+    rise_exp = dambreak.first_rise(exp["p2"][1], exp["p2"][2], threshold)
+    assert abs(rise_published - rise_exp) < 0.1
+
+
+@pytest.mark.unit
+def test_published_scheme_errors_read_their_curves():
+    published = dambreak.published_scheme()
+    t = published["time_star"]
+    # their own H/dx = 40 curve read as ours at 15 mm (H/dx = 40): no error against itself
+    same = dambreak.published_scheme_errors(t, published[40], 0.6, 0.015)
+    assert same["published_h_over_dx"] == 40
+    assert same["p_rms_error_vs_published_pa"] == pytest.approx(0.0, abs=1e-9)
+    assert same["p_rms_error_on_published_samples_pa"] == pytest.approx(
+        same["published_p_rms_error_pa"]["40"], rel=1e-12)
+    # the issue's reading of their figure: every curve within about 0.1 rho g H rms
+    for resolution, error in same["published_p_rms_error_pa"].items():
+        assert 0.05 * RHO_G_H < error < 0.13 * RHO_G_H, resolution
+    # a curve 30 % high is seen as such: its error against theirs is 30 % of their rms level
+    high = dambreak.published_scheme_errors(t, 1.3 * published[40], 0.6, 0.015)
+    keep = (t >= dambreak.PRESSURE_WINDOW_STAR[0]) & (t <= dambreak.PRESSURE_WINDOW_STAR[1])
+    assert high["p_rms_error_vs_published_pa"] == pytest.approx(
+        0.3 * np.sqrt(np.mean(published[40][keep] ** 2)), rel=1e-9)
+    assert [dambreak.nearest_published_resolution(0.6, d) for d in (0.02, 0.0075, 0.002)] == [
+        40, 80, 320]
+    # De Courcy et al.'s curve read as ours: no error against itself, and the two
+    # published solutions' distance is the same number either way round
+    t2, p2 = dambreak.second_published_scheme()
+    own = dambreak.published_scheme_errors(t2, p2, 0.6, 0.015)
+    assert own["p_rms_error_vs_second_published_pa"] == pytest.approx(0.0, abs=1e-9)
+    assert own["p_rms_error_vs_published_pa"] > 0.2 * RHO_G_H  # they lie far apart
+    assert same["published_schemes_rms_difference_pa"] > 0.2 * RHO_G_H

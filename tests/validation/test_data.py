@@ -33,20 +33,23 @@ def test_shipped_data_by_default_never_a_shared_folder_above(tmp_path, monkeypat
 
 
 @pytest.mark.parametrize("folder", ["zhou1999_openmps", "surge_front_openmps",
-                                    "pysph_db_exp_data"])
+                                    "pysph_db_exp_data", "marrone2011_trixiparticles",
+                                    "decourcy2024_trixiparticles"])
 def test_every_shipped_folder_carries_its_source_and_licence(folder):
     root = data.bundled_data_dir() / folder
     assert (root / "SOURCE.md").is_file()
     licence = (root / "LICENSE").read_text()
     assert ("GNU GENERAL PUBLIC LICENSE" in licence) == folder.endswith("openmps")
-    assert "BSD" in licence or "GNU" in licence
+    assert "BSD" in licence or "GNU" in licence or "MIT License" in licence
 
 
 def test_every_shipped_table_reads(monkeypatch):
     monkeypatch.delenv(data.ENV_VARIABLE, raising=False)
-    tables = sorted(data.bundled_data_dir().glob("*/*.csv")) + sorted(
-        data.bundled_data_dir().glob("*/*.txt"))
-    assert len(tables) == 15
+    # the digitised published scheme is a multi-column table with its own reader
+    # (comparison.measurement.dambreak.published_scheme, tests/validation/test_dambreak.py)
+    tables = [path for path in sorted(data.bundled_data_dir().glob("*/*.csv")) + sorted(
+        data.bundled_data_dir().glob("*/*.txt")) if path.parent.name != "marrone2011_trixiparticles"]
+    assert len(tables) == 16
     for path in tables:
         assert data.read_table(path.parent.name, path.name).shape[1] == 2
 
