@@ -65,6 +65,7 @@ STATE_AT_FRONT = "state_at_front.restart"   # in the run folder
 STATE_FACTS = "state_at_front.json"
 START_STATE_LINK = "start_state.restart"    # in the run's liggghts folder
 _STATE_MARKER = re.compile(plane.STATE_MARKER + r" step=(\S+) front=(\S+)")
+_RECIRCULATION_MARKER = re.compile(plane.RECIRCULATION_MARKER + r" step=(\S+) grains=(\S+)")
 SETTLE_FORMAT = 1  # bump when the cached folder's layout changes
 _MARKER = re.compile(SETTLE_MARKER + r" step=(\S+) rms_speed=(\S+) grains=(\S+) "
                      r"reservoir_grains=(\S+)")
@@ -411,6 +412,20 @@ def run_grain_flume(case, out_dir, ranks=None, cache_dir=None, timeout_s=None,
         series = results.add_series("obstacle_force", [c for c in force.columns if c != "time_s"])
         series.restore(force.to_numpy().tolist())
         force_csv = series.path
+    recirculation = None
+    if case.dem.dimension == 2 and mode == "steady":
+        # the grains put back into the reservoir after each batch: the discharge at the bed
+        # end (raw record; steps of this run only, a run from a saved state starts later)
+        batches = [(int(float(step)) * dt, int(float(count))) for step, count in
+                   _RECIRCULATION_MARKER.findall(flow.screen_path.read_text(errors="replace"))]
+        series = results.add_series("recirculated", ["grains"])
+        series.restore([[t, n] for t, n in batches])
+        r = plane.recirculation(case)
+        recirculation = {"interval_steps": r.interval_steps, "interval_s": r.interval_s,
+                         "catch_zone_m": [r.catch_x_lo, r.catch_x_hi, r.catch_z_lo, r.catch_z_hi],
+                         "displacement_m": [r.dx, r.dz], "drop_speed_m_s": r.drop_speed,
+                         "batches": len(batches),
+                         "grains_recirculated": int(sum(n for _, n in batches))}
     grains = read_ave_time(work / files.grains_file)
     count_series = results.add_series("grains", ["count", "kinetic_energy_j"])
     rows = grains.iloc[:, 1:4].to_numpy().tolist()
@@ -440,7 +455,9 @@ def run_grain_flume(case, out_dir, ranks=None, cache_dir=None, timeout_s=None,
         "slab_width_m": case.dem.slab_width, "flow_width_m": flow_width(case),
         "flow_steps": schedule.total_steps, "sample_steps": schedule.sample_steps,
         "snapshot_steps": schedule.snapshot_steps,
-        "refill_steps": schedule.refill_steps if mode == "steady" else None,
+        "refill_steps": (schedule.refill_steps if mode == "steady" and case.dem.dimension == 3
+                         else None),
+        "recirculation": recirculation,
         "atom_types": {str(c.atom_type): {"diameter_m": c.diameter,
                                           "number_fraction": c.number_fraction}
                        for c in size_classes(case.material)},

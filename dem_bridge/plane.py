@@ -44,8 +44,16 @@ wall's face); the obstacle run reads that restart, adds the wall's fixed grains 
 continues to the same end step. Up to the saved step the two runs are the same run:
 contact forces have no range, so a wall no grain has reached yet has acted on nothing.
 
-Only the avalanche (reservoir_mode = "finite") is built: the constant-head refill
-needs an insertion of new grains into the plane, not written yet.
+The steady flow (reservoir_mode = "constant-head") re-injects the grains as the study
+did: grains reaching the bed's end are put back into the reservoir (Recirculation).
+Past the bed end the box goes on by a catch zone; every Recirculation.interval_steps the
+mobile grains in it are moved, all by one displacement (so they keep their spacings and
+overlap nothing), to a drop zone at the top of the reservoir, between its fill and its
+wall's top, and given one downward velocity, fast enough that each batch has left the
+drop zone before the next arrives. The number of grains is conserved (a grain faster
+than RECIRCULATION_SPEED_BOUND_M_S could cross the catch zone within one interval and
+leave the box: the grain count records it). Each batch prints RECIRCULATION_MARKER with
+its step and its grain count: the discharge at the bed end, a raw record of the run.
 """
 import math
 from dataclasses import dataclass
@@ -67,6 +75,16 @@ LATTICE_SPACING_FACTOR = 1.05    # loose fill lattice spacing [largest grain dia
 JITTER_DIAMETERS = 0.02          # random x offset of each lattice grain [d]
 WALL_CONTACT_MARKER = "FLUME_WALL_CONTACT"
 STATE_MARKER = "FLUME_STATE_SAVED"
+RECIRCULATION_MARKER = "FLUME_RECIRCULATED"
+# The steady mode's re-injection (Recirculation): the catch zone past the bed end is
+# RECIRCULATION_CATCH_DIAMETERS d long (or the reservoir's length less 4 d, if shorter)
+# and is emptied every catch length / RECIRCULATION_SPEED_BOUND_M_S, so that a grain up
+# to that speed cannot cross it between two batches; the drop zone keeps
+# RECIRCULATION_MARGIN_DIAMETERS d from the reservoir's walls, its fill and its top.
+RECIRCULATION_CATCH_DIAMETERS = 60.0
+RECIRCULATION_MIN_CATCH_DIAMETERS = 10.0
+RECIRCULATION_SPEED_BOUND_M_S = 3.0
+RECIRCULATION_MARGIN_DIAMETERS = 2.0
 
 
 @dataclass(frozen=True)
@@ -101,11 +119,109 @@ def check_plane_case(case):
         raise CaseError(f"scene.obstacle_height_m = {scene.obstacle_height!r}: lower than one "
                         f"wall grain; allowed with dem.dimension = 2: >= {d:g} m "
                         f"(material.mean_diameter_m)")
-    if scene.reservoir_mode != "finite":
-        raise CaseError(f"scene.reservoir_mode = {scene.reservoir_mode!r}: not yet available "
-                        f"with dem.dimension = 2 (the constant-head refill inserts grains with "
-                        f"insert/pack, which does not keep them in the plane); allowed with "
-                        f"dem.dimension = 2: 'finite'")
+    if scene.reservoir_mode not in ("finite", "constant-head"):
+        raise CaseError(f"scene.reservoir_mode = {scene.reservoir_mode!r}: not available "
+                        f"with dem.dimension = 2; allowed: 'finite' (the avalanche) or "
+                        f"'constant-head' (the steady flow: grains reaching the bed's end "
+                        f"are put back into the reservoir)")
+    if scene.reservoir_mode == "constant-head":
+        recirculation(case)  # its own checks of the reservoir's room
+
+
+@dataclass(frozen=True)
+class Recirculation:
+    """The steady mode's re-injection in 2D: every interval_steps steps the mobile grains
+    in the catch zone (catch_x_lo..catch_x_hi, catch_z_lo..catch_z_hi [m], past the bed
+    end) move by (dx, dz) [m] into the reservoir's drop zone and get the velocity
+    (0, 0, -drop_speed) [m/s]."""
+
+    interval_steps: int
+    interval_s: float
+    catch_x_lo: float
+    catch_x_hi: float
+    catch_z_lo: float
+    catch_z_hi: float
+    dx: float
+    dz: float
+    drop_speed: float
+
+
+def recirculation(case):
+    """The Recirculation of a 2D constant-head case; CaseError naming the key when the
+    reservoir has no room for it: a catch zone needs scene.reservoir_length_m of at
+    least RECIRCULATION_MIN_CATCH_DIAMETERS + 4 d, the drop zone (as tall as the catch
+    zone, whose height is the gate opening plus 2 d) needs scene.reservoir_wall_height_m
+    that far above scene.reservoir_depth_m plus the margins."""
+    from .geometry import BOX_MARGIN_DIAMETERS
+
+    scene, material = case.scene, case.material
+    d = material.mean_diameter
+    margin = RECIRCULATION_MARGIN_DIAMETERS * d
+    catch_length = min(RECIRCULATION_CATCH_DIAMETERS * d, scene.reservoir_length - 2.0 * margin)
+    if catch_length < RECIRCULATION_MIN_CATCH_DIAMETERS * d * (1.0 - 1e-9):
+        raise CaseError(f"scene.reservoir_length_m = {scene.reservoir_length!r}: too short for "
+                        f"the steady mode's re-injection in 2D (grains put back at the top of "
+                        f"the reservoir, {RECIRCULATION_MIN_CATCH_DIAMETERS:g} d at least, "
+                        f"{RECIRCULATION_MARGIN_DIAMETERS:g} d from each wall); allowed with "
+                        f"scene.reservoir_mode = 'constant-head': >= "
+                        f"{(RECIRCULATION_MIN_CATCH_DIAMETERS + 2 * RECIRCULATION_MARGIN_DIAMETERS) * d:.6g} m")
+    catch_z_lo = floor_z(material) - BOX_MARGIN_DIAMETERS * d
+    catch_z_hi = floor_z(material) + scene.gate_opening + 2.0 * d
+    height = catch_z_hi - catch_z_lo
+    drop_top = scene.reservoir_wall_height - margin
+    drop_bottom = drop_top - height
+    lowest = scene.reservoir_depth + margin
+    if drop_bottom < lowest - 1e-9 * d:  # the bound itself is allowed (round-off)
+        need = scene.reservoir_depth + height + 2.0 * margin
+        raise CaseError(f"scene.reservoir_wall_height_m = {scene.reservoir_wall_height!r}: no "
+                        f"room above the fill (scene.reservoir_depth_m = "
+                        f"{scene.reservoir_depth!r}) for the grains put back into the "
+                        f"reservoir in 2D (a drop zone as tall as the gate opening plus "
+                        f"{height - scene.gate_opening:.3g} m, {margin:.3g} m from the fill "
+                        f"and the top); allowed with scene.reservoir_mode = 'constant-head': "
+                        f">= {need:.6g} m")
+    dt = time_step(material, case.dem)
+    interval_s = catch_length / RECIRCULATION_SPEED_BOUND_M_S
+    interval_steps = max(1, int(round(interval_s / dt)))
+    interval_s = interval_steps * dt
+    catch_x_lo = scene.bed_end + d
+    return Recirculation(
+        interval_steps=interval_steps, interval_s=interval_s,
+        catch_x_lo=catch_x_lo, catch_x_hi=catch_x_lo + catch_length,
+        catch_z_lo=catch_z_lo, catch_z_hi=catch_z_hi,
+        dx=margin - catch_x_lo, dz=drop_bottom - catch_z_lo,
+        # a batch falls its own height (plus a grain) before the next one arrives
+        drop_speed=(height + d) / interval_s)
+
+
+def recirculation_lines(case, total_steps):
+    """The run of a 2D constant-head deck up to step total_steps, in batches of the
+    Recirculation's interval, the catch zone emptied into the reservoir after each."""
+    r = recirculation(case)
+    half = box_half_width(case.material)
+    return [
+        f"# Steady flow: grains reaching the bed end are put back into the reservoir. Every "
+        f"{r.interval_steps} steps ({number(r.interval_s)} s) the mobile grains past the bed end "
+        f"(catch zone x {number(r.catch_x_lo)}..{number(r.catch_x_hi)} m) move by one "
+        f"displacement into the top of the reservoir, at {number(r.drop_speed)} m/s downwards.",
+        f"region catch_zone block {number(r.catch_x_lo)} {number(r.catch_x_hi)} "
+        f"{number(-half)} {number(half)} {number(r.catch_z_lo)} {number(r.catch_z_hi)} units box",
+        "variable recirc_step equal step",
+        # the next batch's step, capped at the run's end (LIGGGHTS 3.8 formulas have no min)
+        f"variable recirc_target equal (step+{r.interval_steps}<{int(total_steps)})*"
+        f"(step+{r.interval_steps})+(step+{r.interval_steps}>={int(total_steps)})*{int(total_steps)}",
+        "label recirc_loop",
+        f"if \"${{recirc_step}} >= {int(total_steps)}\" then \"jump SELF recirc_done\"",
+        "run ${recirc_target} upto",
+        "group returning region catch_zone",
+        "variable returned equal count(returning)",
+        f"print \"{RECIRCULATION_MARKER} step=${{recirc_step}} grains=${{returned}}\"",
+        f"displace_atoms returning move {number(r.dx)} 0 {number(r.dz)} units box",
+        f"velocity returning set 0 0 {number(-r.drop_speed)} units box",
+        "group returning delete",
+        "jump SELF recirc_loop",
+        "label recirc_done",
+    ]
 
 
 def box_half_width(material):
@@ -394,7 +510,10 @@ def flow_deck(case, files, ranks=1, front_state=None, from_state=None):
     slope = math.radians(scene.slope_deg)
     box = flow_box(case)
     obstacle = obstacle_block(case)
-    title = (f"Flow: avalanche at {number(scene.slope_deg)} deg, "
+    steady = scene.reservoir_mode == "constant-head"
+    # the steady mode's catch zone past the bed end stays inside the box
+    x_hi = recirculation(case).catch_x_hi + case.material.mean_diameter if steady else box.x_hi
+    title = (f"Flow: {'steady flow' if steady else 'avalanche'} at {number(scene.slope_deg)} deg, "
              f"{'obstacle ' + number(scene.obstacle_height) + ' m' if obstacle else 'no obstacle'}"
              f" (grains in one plane)")
     if from_state is not None:
@@ -407,7 +526,7 @@ def flow_deck(case, files, ranks=1, front_state=None, from_state=None):
         "# change_box is refused before that.",
         "run 0",
         "# Stretch the settle box to the bed end (grains crossing x_max leave) and above jets.",
-        f"change_box all x final {number(box.x_lo)} {number(box.x_hi)} z final "
+        f"change_box all x final {number(box.x_lo)} {number(x_hi)} z final "
         f"{number(box.z_lo)} {number(box.z_hi)} units box",
         f"include {files.bed_include}",
     ]
@@ -432,7 +551,9 @@ def flow_deck(case, files, ranks=1, front_state=None, from_state=None):
         ]
     if front_state is not None:
         lines += front_state_lines(front_state, schedule.total_steps)
-    if from_state is not None or front_state is not None:
+    if steady:
+        lines += recirculation_lines(case, schedule.total_steps)
+    elif from_state is not None or front_state is not None:
         lines.append(f"run {schedule.total_steps} upto")
     else:
         lines.append(f"run {schedule.total_steps}")

@@ -19,10 +19,11 @@ from dem_bridge.contact import bed_atom_type, grain_mass, size_classes
 from dem_bridge.deck import fill_deck, flow_deck, number
 from dem_bridge.flume import run_grain_flume, settle_inputs
 from dem_bridge.geometry import max_radius
-from dem_bridge.plane import (WALL_CONTACT_MARKER, check_plane_case, class_counts,
+from dem_bridge.plane import (RECIRCULATION_MARGIN_DIAMETERS, RECIRCULATION_SPEED_BOUND_M_S,
+                              WALL_CONTACT_MARKER, check_plane_case, class_counts,
                               fill_count, fixed_block_positions, gate_block, header,
                               lattice_packing, material_lines, obstacle_block,
-                              reservoir_packing, wall_contact_deck)
+                              recirculation, reservoir_packing, wall_contact_deck)
 from dem_bridge.readers import read_dump
 from dem_bridge.runner import run_liggghts
 from dem_bridge.width import flow_width
@@ -92,11 +93,64 @@ def test_grains_larger_than_the_aperture_are_refused_before_any_work(tmp_path):
     check_plane_case(grain_case(gate=0.0011))  # passes once the largest grain fits
 
 
-def test_low_obstacle_and_constant_head_are_refused_in_2d(tiny_plane_case):
+def test_low_obstacle_and_a_steady_reservoir_without_room_are_refused_in_2d(tiny_plane_case):
     with pytest.raises(CaseError, match=r"scene.obstacle_height_m = 0.0005: .* >= 0.001 m"):
         flow_deck(tiny_plane_case.with_scene(obstacle_height=0.0005), 100)
-    with pytest.raises(CaseError, match=r"scene.reservoir_mode = 'constant-head'.*'finite'"):
-        fill_deck(tiny_plane_case.with_scene(reservoir_mode="constant-head"))
+    steady = tiny_plane_case.with_scene(reservoir_mode="constant-head")
+    # 12 d of reservoir leave no 10 d catch zone 2 d from each wall
+    with pytest.raises(CaseError, match=r"scene.reservoir_length_m = 0.012: .* >= 0.014 m"):
+        fill_deck(steady)
+    # 20 d long, but its 16 d wall leaves no room above the 10 d fill for the drop zone
+    with pytest.raises(CaseError, match=r"scene.reservoir_wall_height_m = 0.016: .* >= 0.023 m"):
+        check_plane_case(steady.with_scene(reservoir_length=0.02))
+    with pytest.raises(CaseError, match=r"scene.reservoir_mode = 'inflow'"):
+        check_plane_case(tiny_plane_case.with_scene(reservoir_mode="inflow",
+                                                    inflow_discharge=0.01))
+    check_plane_case(steady.with_scene(reservoir_length=0.02, reservoir_wall_height=0.023))
+
+
+def tiny_steady_plane(make_tiny_plane, **scene):
+    """The tiny 2D flume as a steady flow: a 20 d x 10 d reservoir under a 30 d wall."""
+    return make_tiny_plane(reservoir_mode="constant-head", reservoir_length=0.02,
+                           reservoir_wall_height=0.03, **scene)
+
+
+def test_recirculation_puts_the_catch_zone_into_the_reservoir(make_tiny_plane):
+    case = tiny_steady_plane(make_tiny_plane)
+    scene, d = case.scene, case.material.mean_diameter
+    r = recirculation(case)
+    margin = RECIRCULATION_MARGIN_DIAMETERS * d
+    # the catch zone starts past the bed end and is crossed by no grain at the speed
+    # bound within one interval
+    assert r.catch_x_lo > scene.bed_end
+    assert r.catch_x_hi - r.catch_x_lo >= RECIRCULATION_SPEED_BOUND_M_S * r.interval_s * (1 - 1e-6)
+    # moved by (dx, dz), it lies in the reservoir, between the fill and the wall's top
+    assert r.catch_x_lo + r.dx >= margin - 1e-12
+    assert r.catch_x_hi + r.dx <= scene.reservoir_length - margin + 1e-12
+    assert r.catch_z_lo + r.dz >= scene.reservoir_depth + margin - 1e-12
+    assert r.catch_z_hi + r.dz <= scene.reservoir_wall_height - margin + 1e-12
+    # and a batch has fallen its own height before the next arrives
+    assert r.drop_speed * r.interval_s >= r.catch_z_hi - r.catch_z_lo
+    deck = flow_deck(case.with_scene(obstacle_height=None), 0)
+    assert (f"change_box all x final {number(-0.002)} {number(r.catch_x_hi + d)} "
+            in deck)
+    assert f"displace_atoms returning move {number(r.dx)} 0 {number(r.dz)} units box" in deck
+    assert deck.count("group returning region catch_zone") == 1
+    assert deck.rstrip().endswith("label recirc_done")
+    # the avalanche's deck has none of it
+    assert "catch_zone" not in flow_deck(make_tiny_plane(obstacle_height=None), 0)
+
+
+def test_shipped_steady_flow_is_the_studys_set_up():
+    case = cases.load_case("grain_steady_2d")
+    d = case.material.mean_diameter
+    assert case.scene.reservoir_mode == "constant-head" and case.dem.dimension == 2
+    assert case.scene.gate_opening == pytest.approx(35 * d)
+    assert (case.scene.bed_end - case.scene.gate_x_downstream) / d == pytest.approx(1700)
+    assert abs(fill_count(case) - 18000) < 200
+    check_plane_case(case)
+    avalanche = cases.load_case("grain_avalanche_2d")
+    assert case.material == avalanche.material  # the same grains and calibration
 
 
 # --- packing and fixed grains -----------------------------------------------------------
@@ -266,6 +320,27 @@ def test_wall_force_of_a_hand_placed_contact(shipped_case, tmp_path, overlap_d, 
 
 
 @pytest.mark.liggghts
+@pytest.mark.liggghts
+def test_tiny_steady_plane_flow_puts_its_grains_back(make_tiny_plane, tmp_path):
+    # 0.3 s at 30 deg: the ~200 grains of the tiny reservoir would have drained through
+    # the 5 d gate long before; here every grain reaching the bed end goes back
+    case = tiny_steady_plane(make_tiny_plane, obstacle_height=None, end_time=0.3)
+    run = run_grain_flume(case, tmp_path / "run", cache_dir=tmp_path / "cache",
+                          write_snapshots=False)
+    counts = pd.read_csv(run.grains_csv)["count"]
+    assert counts.min() == counts.max() == run.settled.grain_count  # none lost, none made
+    batches = pd.read_csv(run.results.path / "sensors" / "recirculated.csv")
+    record = run.record["recirculation"]
+    assert record["grains_recirculated"] == batches["grains"].sum() > 0.2 * counts.iloc[0]
+    assert record["batches"] == len(batches)
+    # still flowing at the end: grains put back in each of the last five batches
+    assert (batches["grains"].tail(5) > 0).all()
+    for path in run.dump_paths:
+        atoms = read_dump(path)[-1].atoms
+        assert np.all(atoms["y"] == 0.0) and np.all(atoms["vy"] == 0.0)
+        assert atoms["x"].max() < record["catch_zone_m"][1]  # nothing beyond the catch zone
+
+
 def test_tiny_plane_avalanche_stays_in_its_plane_and_loads_the_wall(tiny_plane_case, tmp_path):
     case = tiny_plane_case
     run = run_grain_flume(case, tmp_path / "run", cache_dir=tmp_path / "cache",
