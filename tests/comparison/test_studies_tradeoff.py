@@ -68,3 +68,33 @@ def test_the_as_shipped_flume_variants_carry_the_shipped_numerics():
     default = SphNumerics(particle_spacing=shipped.particle_spacing)
     departs = {f for f in vars(shipped) if getattr(shipped, f) != getattr(default, f)}
     assert departs == set(changes)
+
+
+def test_flume_point_reads_a_run_record_of_todays_schema(tmp_path):
+    # the flume points read the obstacle run's record as the runs write it today
+    # (`particles`, not the pre-schema `fluid_particles_final`: that key failed every
+    # flume point with a KeyError once the record had its schema)
+    import pandas as pd
+
+    from cases.flume_sensors import wall_sensor_name
+    from cases.run_record import RunRecord, write_run_record
+    from comparison.runs.studies.tradeoff import _obstacle_run_values
+
+    spacing, thickness = 0.005, 0.02
+    record = RunRecord(solver="sph", status="finished", reason="reached end_time",
+                       particle_spacing_m=spacing, sensor_thicknesses_m=(thickness,),
+                       simulated_time_s=0.75, steps=9250, wall_time_s=6.4,
+                       particle_steps_per_s=8.0e5, particles=678,
+                       facts={"sound_speed_m_s": 16.8})
+    write_run_record(tmp_path, record)
+    (tmp_path / "sensors").mkdir()
+    t = np.arange(0.0, 0.75, 0.001)
+    p = np.where(t > 0.3, 400.0, 0.0)  # a step to a 400 Pa plateau
+    pd.DataFrame({"time_s": t, "pressure_pa": p}).to_csv(
+        tmp_path / "sensors" / f"{wall_sensor_name('global', thickness, spacing)}.csv",
+        index=False)
+    values = _obstacle_run_values(tmp_path)
+    assert values["particles"] == 678 and values["steps"] == 9250
+    assert values["wall_time_s_run"] == 6.4 and values["sound_speed_m_s"] == 16.8
+    assert values["p_plateau_pa"] == pytest.approx(400.0, rel=1e-6)
+    assert values["p_max_global_pa"] == pytest.approx(400.0, rel=1e-6)

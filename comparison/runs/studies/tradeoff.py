@@ -102,7 +102,7 @@ def _obstacle_run_values(folder):
     return {"p_max_global_pa": signals["p_max_pa"],
             "p_max_20ms_global_pa": float(lowpass(t, p, REGIME_WINDOW_S).max()),
             "p_plateau_pa": signals["p_plateau_pa"],
-            "particles": run["fluid_particles_final"], "steps": run["steps"],
+            "particles": run["particles"], "steps": run["steps"],
             "wall_time_s_run": run["wall_time_s"], "sound_speed_m_s": run["sound_speed_m_s"]}
 
 
