@@ -180,15 +180,16 @@ def _correct(pa, dt):
 
 
 @numba.njit(cache=True)
-def _shift(pa, prm, nbr_start, nbr, dt, grad_x, grad_z, divergence, shift_x, shift_z,
-           rho_grad_x, rho_grad_z):
-    """Particle shifting after the corrector (sph.shifting), fluid only."""
+def _shift(pa, prm, nbr_start, nbr, pair_factor, dt, grad_x, grad_z, divergence, shift_x,
+           shift_z, rho_grad_x, rho_grad_z):
+    """Particle shifting after the corrector (sph.shifting), fluid only. pair_factor: the
+    kernel factors the step's rates left, valid because nothing has moved since."""
     concentration_gradient(pa.x, pa.z, pa.mass, pa.rho, nbr_start, nbr, pa.fluid_idx, prm.h,
                            prm.particle_spacing, prm.period, grad_x, grad_z, divergence,
-                           rho_grad_x, rho_grad_z, prm.kernel)
+                           rho_grad_x, rho_grad_z, prm.kernel, pair_factor)
     shift_displacements(pa.x, pa.z, pa.u, pa.w, pa.mass, pa.rho, pa.kind, nbr_start, nbr,
                         pa.fluid_idx, prm.h, prm.period, prm.shifting_coefficient, dt, grad_x,
-                        grad_z, divergence, shift_x, shift_z, prm.kernel)
+                        grad_z, divergence, shift_x, shift_z, prm.kernel, pair_factor)
     apply_shift(pa.x, pa.z, pa.rho, pa.fluid_idx, shift_x, shift_z, rho_grad_x, rho_grad_z,
                 prm.shifting == SHIFT_FICKIAN_TAYLOR, prm.period, prm.box_x_min, prm.box_x_max)
 
@@ -266,7 +267,7 @@ def advance(pa, prm, nbr_start, nbr, pair_factor, time, dt, t_end, max_steps, st
         # shifting_interval > 0: at its multiples, by the interval (sph.particle_shifting_period)
         if prm.shifting != SHIFT_OFF and filter_due(step_count, 1, time, time_after,
                                                     prm.shifting_interval):
-            _shift(pa, prm, nbr_start, nbr,
+            _shift(pa, prm, nbr_start, nbr, pair_factor,
                    prm.shifting_interval if prm.shifting_interval > 0.0 else step, grad_x,
                    grad_z, divergence, shift_x, shift_z, rho_grad_x, rho_grad_z)
         time = time_after

@@ -48,9 +48,12 @@ MAX_SHIFT_FRACTION = 0.1
 @numba.njit(cache=True, parallel=True)
 def concentration_gradient(x, z, mass, rho, nbr_start, nbr, fluid_idx, h, spacing, period,
                            grad_x, grad_z, divergence, rho_grad_x, rho_grad_z,
-                           kernel=KERNEL_CUBIC_SPLINE):
+                           kernel=KERNEL_CUBIC_SPLINE, pair_factor=None):
     """grad C [1/m] (with the anti-pairing term), div r [-] and grad rho [kg/m^4] of each
-    fluid particle. kernel: the kernel's id (sph.kernel)."""
+    fluid particle. kernel: the kernel's id (sph.kernel). pair_factor: F_ij per list entry
+    (0 beyond the support) at these positions, as the rates' strain-rate pass left it; the
+    step's shift runs at the positions the rates were evaluated at, so it reads F there
+    instead of evaluating it again (the same numbers, about half this pass's work)."""
     support = KERNEL_SUPPORT * h
     w_ref = kernel_w(spacing, h, kernel)
     for a in numba.prange(fluid_idx.shape[0]):
@@ -62,12 +65,18 @@ def concentration_gradient(x, z, mass, rho, nbr_start, nbr, fluid_idx, h, spacin
         rz = 0.0
         for q in range(nbr_start[i], nbr_start[i + 1]):
             j = nbr[q]
+            if pair_factor is not None:
+                f = pair_factor[q]
+                if f == 0.0:
+                    continue
             dx = minimum_image(x[i] - x[j], period)
             dz = z[i] - z[j]
             r = math.sqrt(dx * dx + dz * dz)
-            if r >= support:
-                continue
-            vf = mass[j] / rho[j] * kernel_f(r, h, kernel)
+            if pair_factor is None:
+                if r >= support:
+                    continue
+                f = kernel_f(r, h, kernel)
+            vf = mass[j] / rho[j] * f
             ratio = kernel_w(r, h, kernel) / w_ref
             boost = 1.0 + ANTI_PAIRING_R * ratio ** ANTI_PAIRING_N
             gx += boost * vf * dx
@@ -85,9 +94,10 @@ def concentration_gradient(x, z, mass, rho, nbr_start, nbr, fluid_idx, h, spacin
 @numba.njit(cache=True, parallel=True)
 def shift_displacements(x, z, u, w, mass, rho, kind, nbr_start, nbr, fluid_idx, h, period,
                         coefficient, dt, grad_x, grad_z, divergence, shift_x, shift_z,
-                        kernel=KERNEL_CUBIC_SPLINE):
+                        kernel=KERNEL_CUBIC_SPLINE, pair_factor=None):
     """Shift [m] of each fluid particle for a step dt [s]: -A h |u| dt grad C, tangential
-    only at and next to a free surface, none in a splash, capped at MAX_SHIFT_FRACTION h."""
+    only at and next to a free surface, none in a splash, capped at MAX_SHIFT_FRACTION h.
+    pair_factor: as for concentration_gradient."""
     support = KERNEL_SUPPORT * h
     cap = MAX_SHIFT_FRACTION * h
     for a in numba.prange(fluid_idx.shape[0]):
@@ -109,14 +119,20 @@ def shift_displacements(x, z, u, w, mass, rho, kind, nbr_start, nbr, fluid_idx, 
             j = nbr[q]
             if kind[j] != 0:
                 continue
+            if pair_factor is not None:
+                f = pair_factor[q]
+                if f == 0.0:
+                    continue
             dx = minimum_image(x[i] - x[j], period)
             dz = z[i] - z[j]
-            r = math.sqrt(dx * dx + dz * dz)
-            if r >= support:
-                continue
+            if pair_factor is None:
+                r = math.sqrt(dx * dx + dz * dz)
+                if r >= support:
+                    continue
+                f = kernel_f(r, h, kernel)
             if divergence[j] < SURFACE_DIVERGENCE:
                 near_surface = True
-            vf = mass[j] / rho[j] * kernel_f(r, h, kernel) * (divergence[j] - divergence[i])
+            vf = mass[j] / rho[j] * f * (divergence[j] - divergence[i])
             nx += vf * dx
             nz += vf * dz
         if near_surface:

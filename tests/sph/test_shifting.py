@@ -194,3 +194,38 @@ def test_shifting_period_shifts_at_multiples_of_its_nominal_acoustic_steps(perio
                        np.floor(before[2] / interval))
     assert shifted == crossed
     assert sum(shifted) == (60 if period == 1 else pytest.approx(60 / period, abs=2))
+
+
+def test_the_rates_pair_factors_give_the_same_shift_bitwise():
+    # the step's shift reads F_ij from the rates' strain-rate pass (positions unchanged
+    # since): it must be the very same shift as evaluating the kernel again
+    from sph.interactions import strain_rate_and_stress
+
+    rng = np.random.default_rng(7)
+    nx, nz = 24, 12
+    x, z = lattice(nx, nz)
+    x += rng.uniform(-0.2, 0.2, x.size) * SPACING
+    z += rng.uniform(-0.2, 0.2, z.size) * SPACING
+    m = x.size
+    width = nx * SPACING
+    start, nbr = build_verlet_list(x, z, KERNEL_SUPPORT * H * 1.2, 0.0, -1.0, width, 2.0, width)
+    mass = np.full(m, RHO * SPACING**2)
+    rho = RHO * (1.0 + rng.uniform(-0.01, 0.01, m))
+    kind = np.zeros(m, dtype=np.int64)
+    fluid = np.arange(m)
+    u, w = rng.normal(0.0, 1.0, m), rng.normal(0.0, 1.0, m)
+    pair_factor = np.zeros(nbr.size)
+    zeros = [np.zeros(m) for _ in range(7)]
+    strain_rate_and_stress(x, z, u, w, rho, mass, start, nbr, fluid, H, width, 0.0, 1e-3, 1.0,
+                           1.0, pair_factor, *zeros, np.zeros(m, dtype=np.bool_))
+    assert np.count_nonzero(pair_factor) < nbr.size  # the list reaches beyond the support
+    results = []
+    for factors in (None, pair_factor):
+        gx, gz, div, rgx, rgz, sx, sz = (np.zeros(m) for _ in range(7))
+        concentration_gradient(x, z, mass, rho, start, nbr, fluid, H, SPACING, width,
+                               gx, gz, div, rgx, rgz, pair_factor=factors)
+        shift_displacements(x, z, u, w, mass, rho, kind, start, nbr, fluid, H, width, 2.0, 2e-4,
+                            gx, gz, div, sx, sz, pair_factor=factors)
+        results.append(np.concatenate([gx, gz, div, rgx, rgz, sx, sz]))
+    assert np.any(results[0] != 0.0)
+    assert np.array_equal(results[0], results[1])
