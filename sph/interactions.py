@@ -272,6 +272,7 @@ def strain_rate_and_stress(x, z, u, w, rho, mass, nbr_start, nbr, fluid_idx, h, 
     momentum pass, which sees the same positions.
     """
     support = KERNEL_SUPPORT * h
+    support2 = support * support
     for a in numba.prange(fluid_idx.shape[0]):
         i = fluid_idx[a]
         xi = x[i]
@@ -285,7 +286,12 @@ def strain_rate_and_stress(x, z, u, w, rho, mass, nbr_start, nbr, fluid_idx, h, 
             j = nbr[q]
             dx = minimum_image(xi - x[j], period)
             dz = zi - z[j]
-            r = math.sqrt(dx * dx + dz * dz)
+            r2 = dx * dx + dz * dz
+            # the list's skin: a third of its entries lie beyond the support, no sqrt there
+            if r2 >= support2:
+                pair_factor[q] = 0.0
+                continue
+            r = math.sqrt(r2)
             if r >= support:
                 pair_factor[q] = 0.0
                 continue
