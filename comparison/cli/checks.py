@@ -1,5 +1,5 @@
-"""`flume check restart|inflow|settings|dimension`: the mud flume's restart, inflow and
-settings checks (comparison.runs.flume_checks) and the grains' 2D-against-3D-slab check
+"""`flume check restart|inflow|reservoir|settings|dimension`: the mud flume's restart,
+inflow, short-reservoir and settings checks (comparison.runs.flume_checks) and the grains' 2D-against-3D-slab check
 (comparison.runs.grain_checks), one JSON object on stdout (the dimension check's progress
 and table on stderr)."""
 import json
@@ -8,6 +8,7 @@ from pathlib import Path
 
 from cases import CaseError
 from comparison.runs.flume_checks import CHECKS as FLUME_CHECKS
+from comparison.runs.flume_checks import SHORT_RESERVOIR_M, base_case, short_reservoir_case
 from comparison.runs.grain_checks import CHECKS as GRAIN_CHECKS
 from comparison.runs.grain_checks import DEFAULT_OFFSET_DEG
 
@@ -32,6 +33,9 @@ def register(sub):
     parser.add_argument("--end-time", type=float, default=2.0,
                         help="end time (cap) of each run [s]; runs stop earlier by the "
                         "plateau rules")
+    parser.add_argument("--length", type=float, default=SHORT_RESERVOIR_M,
+                        help="reservoir: the short reservoir's length [m], kept to the same "
+                        "level at the gate")
     parser.add_argument("--offset", type=float, default=DEFAULT_OFFSET_DEG,
                         help="dimension: each model's slope theta_min + offset [deg]")
     parser.add_argument("--seeds", type=int, default=3,
@@ -60,11 +64,14 @@ def cmd_check(args):
         raise CaseError(f"--end-time = {args.end_time!r}: allowed: > 0 s")
     if args.threads < 1:
         raise CaseError(f"--threads = {args.threads!r}: allowed: >= 1")
+    if args.check == "reservoir":  # the short reservoir's case, refused before any work
+        short_reservoir_case(base_case(args.spacing, args.slope, args.end_time), args.length)
     out = Path(args.out or f"results/flume_checks_{args.spacing * 1e3:g}mm")
     out.mkdir(parents=True, exist_ok=True)
     extra = ({"sound_speeds": [float(c) for c in args.sound_speeds.split(",") if c.strip()],
               "only": [v.strip() for v in args.variants.split(",") if v.strip()] or None}
-             if args.check == "settings" else {})
+             if args.check == "settings" else {"length": args.length}
+             if args.check == "reservoir" else {})
     result = FLUME_CHECKS[args.check](args.spacing, args.slope, out, threads=args.threads,
                                       end_time=args.end_time, **extra)
     print(json.dumps(result, indent=1, default=float))

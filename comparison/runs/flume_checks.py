@@ -12,6 +12,13 @@ figures and writing them to OUT/<check>.json:
       the constant-head reservoir pair (the restart check's, run if missing) against the
       inflow-buffer pair at the reservoir's measured discharge: front velocity, h,
       P_max, P_peak, P_plateau, and the wall time of each run.
+  flume check reservoir [--spacing M] [--slope DEG] [--length L] [--out DIR]
+      the shipped constant-head reservoir pair (the restart check's, run if missing)
+      against a reservoir of length L [m] (default SHORT_RESERVOIR_M) kept as full to the
+      same level at the gate: its depth in flume axes d + (L0 - L) tan(slope)
+      (short_reservoir_case), so the fluid at rest stands at the same height against the
+      gate wall: front velocity, h, u, P_max, P_peak, P_plateau, the undisturbed run's
+      particles and the wall time of each run, and the speed-up.
   flume check settings [--spacing M] [--slope DEG] [--out DIR]
                                              [--sound-speeds C,C,...]
       from one state of the obstacle run shortly before impact (front 0.03 m upstream),
@@ -244,6 +251,63 @@ def check_inflow(spacing, slope_deg, out, threads=1, end_time=2.0):
     return result
 
 
+SHORT_RESERVOIR_M = 0.2
+
+
+def short_reservoir_case(case, length):
+    """case with a reservoir `length` [m] long whose fluid at rest stands as high against
+    the gate wall as the case's: the reservoir rectangle is kept full in flume axes, so
+    the level at the gate is depth + length tan(slope) (world axes, at rest), and the
+    depth becomes d + (L0 - length) tan(slope). CaseError (from the scene's own checks)
+    if the walls are then too low."""
+    scene = case.scene
+    if not 0.0 < length <= scene.reservoir_length:
+        from cases import CaseError
+        raise CaseError(f"--length = {length!r}: allowed: 0 < length <= the case's "
+                        f"scene.reservoir_length_m = {scene.reservoir_length!r}")
+    shift = scene.reservoir_length - length
+    depth = scene.reservoir_depth + shift * math.tan(math.radians(scene.slope_deg))
+    # the gate and the obstacle stay where they are in x: the reservoir shortens upstream
+    return case.with_scene(reservoir_length=length, reservoir_depth=depth,
+                           obstacle_position=scene.obstacle_position - shift)
+
+
+def check_reservoir(spacing, slope_deg, out, threads=1, end_time=2.0, length=SHORT_RESERVOIR_M):
+    case = base_case(spacing, slope_deg, end_time)
+    short = short_reservoir_case(case, length)  # refused before any work
+    long_dir, short_dir = out / "reservoir_pair", out / f"reservoir_{length * 1e3:g}mm_pair"
+    _pair(case, long_dir, threads)
+    _pair(short, short_dir, threads)
+    rows = {}
+    for name, folder in (("shipped", long_dir), ("short", short_dir)):
+        free = json.loads((folder / "undisturbed" / "summary.json").read_text())
+        obstacle = json.loads((folder / "obstacle" / "summary.json").read_text())
+        runs = [read_run_record(folder / r) for r in ("undisturbed", "obstacle")]
+        rows[name] = {"reservoir_length_m": load_case(folder / "undisturbed" / "case.toml")
+                      .scene.reservoir_length,
+                      "front_velocity_m_s": free["front_velocity_m_s"],
+                      "flow_thickness_m": free["flow_thickness_m"],
+                      "depth_averaged_velocity_m_s": free["depth_averaged_velocity_m_s"],
+                      "arrival_time_s": free["arrival_time_s"],
+                      "obstacle_height_m": obstacle["obstacle_height_m"],
+                      "p_max_global_pa": obstacle["p_max_pa"]["global"],
+                      "p_peak_pa": obstacle["p_peak_pa"], "p_plateau_pa": obstacle["p_plateau_pa"],
+                      "undisturbed_particles_final": runs[0].particles,
+                      "undisturbed_wall_time_s": runs[0]["wall_time_s"],
+                      "obstacle_wall_time_s": runs[1]["wall_time_s"]}
+    a, b = rows["shipped"], rows["short"]
+    result = {"spacing_m": spacing, "slope_deg": slope_deg, **rows,
+              "short_minus_shipped_relative": {
+                  key: b[key] / a[key] - 1.0 for key in (
+                      "front_velocity_m_s", "flow_thickness_m", "depth_averaged_velocity_m_s",
+                      "arrival_time_s", "p_max_global_pa", "p_peak_pa", "p_plateau_pa",
+                      "undisturbed_particles_final")},
+              "speed_up_pair_wall": (a["undisturbed_wall_time_s"] + a["obstacle_wall_time_s"]) /
+              (b["undisturbed_wall_time_s"] + b["obstacle_wall_time_s"])}
+    atomic_write_json(out / "reservoir.json", result)
+    return result
+
+
 def filtered_agreement(folder, reference_folder, window_s=None):
     """The accuracy check of a run against a reference run from the same state: with both
     global pressures filtered over window_s (comparison.measurement.flume.REGIME_WINDOW_S, 20 ms:
@@ -358,4 +422,5 @@ def check_settings(spacing, slope_deg, out, threads=1, end_time=2.0, sound_speed
     return result
 
 
-CHECKS = {"restart": check_restart, "inflow": check_inflow, "settings": check_settings}
+CHECKS = {"restart": check_restart, "inflow": check_inflow, "reservoir": check_reservoir,
+          "settings": check_settings}

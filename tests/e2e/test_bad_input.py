@@ -76,6 +76,7 @@ CASES = [
     ("stability-layers-0", lambda t: ["study", "stability", "--layers", "0"], 2, ["--layers"]),
     ("convergence-workers-0", lambda t: ["study", "convergence", "mud_flume", "--workers", "0"], 2, ["--workers"]),
     ("check-threads-0", lambda t: ["check", "settings", "--threads", "0"], 2, ["--threads"]),
+    ("check-reservoir-too-long", lambda t: ["check", "reservoir", "--length", "0.7", "--out", str(t / "r")], 2, ["--length", "0.62"]),
     ("stiffness-slope-90", lambda t: ["study", "stiffness", "--slopes", "24,90"], 2, ["--slopes", "'24,90'", "deg"]),
     ("stiffness-kn-0", lambda t: ["study", "stiffness", "--stiffnesses", "1e4,0"], 2, ["--stiffnesses", "> 0 N/m"]),
     ("stiffness-kn-text", lambda t: ["study", "stiffness", "--stiffnesses", "soft"], 2, ["--stiffnesses", "'soft'", "numbers"]),
