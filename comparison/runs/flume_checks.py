@@ -258,8 +258,9 @@ def short_reservoir_case(case, length):
     """case with a reservoir `length` [m] long whose fluid at rest stands as high against
     the gate wall as the case's: the reservoir rectangle is kept full in flume axes, so
     the level at the gate is depth + length tan(slope) (world axes, at rest), and the
-    depth becomes d + (L0 - length) tan(slope). CaseError (from the scene's own checks)
-    if the walls are then too low."""
+    depth becomes d + (L0 - length) tan(slope), rounded to whole particle rows (the level
+    then within half a spacing). CaseError (from the scene's own checks) if the walls are
+    then too low."""
     scene = case.scene
     if not 0.0 < length <= scene.reservoir_length:
         from cases import CaseError
@@ -267,6 +268,14 @@ def short_reservoir_case(case, length):
                         f"scene.reservoir_length_m = {scene.reservoir_length!r}")
     shift = scene.reservoir_length - length
     depth = scene.reservoir_depth + shift * math.tan(math.radians(scene.slope_deg))
+    if case.sph is not None:
+        # the fluid block is a whole number of particle rows: the level within half a row
+        spacing = case.sph.particle_spacing
+        if abs(length / spacing - round(length / spacing)) > 1e-6:
+            from cases import CaseError
+            raise CaseError(f"--length = {length!r}: not a whole number of particle spacings "
+                            f"({spacing:g} m); allowed: a multiple of sph.particle_spacing_m")
+        depth = max(1, round(depth / spacing)) * spacing
     # the gate and the obstacle stay where they are in x: the reservoir shortens upstream
     return case.with_scene(reservoir_length=length, reservoir_depth=depth,
                            obstacle_position=scene.obstacle_position - shift)

@@ -16,8 +16,12 @@ def test_short_reservoir_keeps_the_level_at_the_gate_and_the_chute(slope):
     a, b = case.scene, short.scene
     tan = math.tan(math.radians(slope))
     # the level at rest against the gate wall (world axes): depth + length tan(slope)
-    assert b.reservoir_depth + b.reservoir_length * tan == pytest.approx(
-        a.reservoir_depth + a.reservoir_length * tan, rel=1e-12)
+    spacing = case.sph.particle_spacing
+    assert abs(b.reservoir_depth + b.reservoir_length * tan
+               - (a.reservoir_depth + a.reservoir_length * tan)) <= 0.5 * spacing + 1e-12
+    # whole particle rows, as the SPH set-up requires
+    rows = b.reservoir_depth / spacing
+    assert abs(rows - round(rows)) < 1e-9
     # the chute from the gate to the wall and beyond is the same
     assert b.obstacle_position - b.gate_x_downstream == pytest.approx(
         a.obstacle_position - a.gate_x_downstream, rel=1e-12)
@@ -35,3 +39,5 @@ def test_short_reservoir_longer_than_the_case_is_refused():
         short_reservoir_case(case, 0.7)
     with pytest.raises(CaseError, match=r"--length = 0.0"):
         short_reservoir_case(case, 0.0)
+    with pytest.raises(CaseError, match=r"--length = 0.2011: not a whole number"):
+        short_reservoir_case(case, 0.2011)
