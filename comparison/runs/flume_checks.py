@@ -201,6 +201,28 @@ def check_restart(spacing, slope_deg, out, threads=1, end_time=2.0):
     return result
 
 
+def pair_row(folder):
+    """(row, undisturbed summary) of a pair folder: the flow (front velocity, h, u, arrival
+    time), the wall (H, P_max of the global sensor, P_peak, P_plateau) and each run's cost
+    (wall time, particle-steps; the undisturbed run's particles at its end)."""
+    free = json.loads((folder / "undisturbed" / "summary.json").read_text())
+    obstacle = json.loads((folder / "obstacle" / "summary.json").read_text())
+    runs = [read_run_record(folder / r) for r in ("undisturbed", "obstacle")]
+    row = {"front_velocity_m_s": free["front_velocity_m_s"],
+           "flow_thickness_m": free["flow_thickness_m"],
+           "depth_averaged_velocity_m_s": free["depth_averaged_velocity_m_s"],
+           "arrival_time_s": free["arrival_time_s"],
+           "obstacle_height_m": obstacle["obstacle_height_m"],
+           "p_max_global_pa": obstacle["p_max_pa"]["global"],
+           "p_peak_pa": obstacle["p_peak_pa"], "p_plateau_pa": obstacle["p_plateau_pa"],
+           "undisturbed_wall_time_s": runs[0]["wall_time_s"],
+           "undisturbed_particle_steps": runs[0]["particle_steps"],
+           "undisturbed_fluid_particles_final": runs[0].particles,
+           "obstacle_wall_time_s": runs[1]["wall_time_s"],
+           "obstacle_particle_steps": runs[1]["particle_steps"]}
+    return row, free
+
+
 def check_inflow(spacing, slope_deg, out, threads=1, end_time=2.0):
     case = base_case(spacing, slope_deg, end_time)
     reservoir_dir = out / "reservoir_pair"
@@ -217,24 +239,10 @@ def check_inflow(spacing, slope_deg, out, threads=1, end_time=2.0):
     _pair(inflow, inflow_dir, threads)
     rows = {}
     for name, folder in (("reservoir", reservoir_dir), ("inflow", inflow_dir)):
-        free = json.loads((folder / "undisturbed" / "summary.json").read_text())
-        obstacle = json.loads((folder / "obstacle" / "summary.json").read_text())
-        runs = [read_run_record(folder / r) for r in ("undisturbed", "obstacle")]
-        rows[name] = {"front_velocity_m_s": free["front_velocity_m_s"],
-                      "flow_thickness_m": free["flow_thickness_m"],
-                      "depth_averaged_velocity_m_s": free["depth_averaged_velocity_m_s"],
-                      "inserted_discharge_m2_s": free["inflow_discharge_m2_s"],
-                      "probe_discharge_m2_s": free["flow_thickness_m"] *
-                      free["depth_averaged_velocity_m_s"],
-                      "arrival_time_s": free["arrival_time_s"],
-                      "obstacle_height_m": obstacle["obstacle_height_m"],
-                      "p_max_global_pa": obstacle["p_max_pa"]["global"],
-                      "p_peak_pa": obstacle["p_peak_pa"], "p_plateau_pa": obstacle["p_plateau_pa"],
-                      "undisturbed_wall_time_s": runs[0]["wall_time_s"],
-                      "undisturbed_particle_steps": runs[0]["particle_steps"],
-                      "undisturbed_fluid_particles_final": runs[0].particles,
-                      "obstacle_wall_time_s": runs[1]["wall_time_s"],
-                      "obstacle_particle_steps": runs[1]["particle_steps"]}
+        row, free = pair_row(folder)
+        rows[name] = {**row, "inserted_discharge_m2_s": free["inflow_discharge_m2_s"],
+                      "probe_discharge_m2_s": row["flow_thickness_m"] *
+                      row["depth_averaged_velocity_m_s"]}
     a, b = rows["reservoir"], rows["inflow"]
     result = {"spacing_m": spacing, "slope_deg": slope_deg, "inflow_discharge_m2_s": discharge,
               **rows, "inflow_minus_reservoir_relative": {
@@ -289,28 +297,16 @@ def check_reservoir(spacing, slope_deg, out, threads=1, end_time=2.0, length=SHO
     _pair(short, short_dir, threads)
     rows = {}
     for name, folder in (("shipped", long_dir), ("short", short_dir)):
-        free = json.loads((folder / "undisturbed" / "summary.json").read_text())
-        obstacle = json.loads((folder / "obstacle" / "summary.json").read_text())
-        runs = [read_run_record(folder / r) for r in ("undisturbed", "obstacle")]
+        row, _ = pair_row(folder)
         rows[name] = {"reservoir_length_m": load_case(folder / "undisturbed" / "case.toml")
-                      .scene.reservoir_length,
-                      "front_velocity_m_s": free["front_velocity_m_s"],
-                      "flow_thickness_m": free["flow_thickness_m"],
-                      "depth_averaged_velocity_m_s": free["depth_averaged_velocity_m_s"],
-                      "arrival_time_s": free["arrival_time_s"],
-                      "obstacle_height_m": obstacle["obstacle_height_m"],
-                      "p_max_global_pa": obstacle["p_max_pa"]["global"],
-                      "p_peak_pa": obstacle["p_peak_pa"], "p_plateau_pa": obstacle["p_plateau_pa"],
-                      "undisturbed_particles_final": runs[0].particles,
-                      "undisturbed_wall_time_s": runs[0]["wall_time_s"],
-                      "obstacle_wall_time_s": runs[1]["wall_time_s"]}
+                      .scene.reservoir_length, **row}
     a, b = rows["shipped"], rows["short"]
     result = {"spacing_m": spacing, "slope_deg": slope_deg, **rows,
               "short_minus_shipped_relative": {
                   key: b[key] / a[key] - 1.0 for key in (
                       "front_velocity_m_s", "flow_thickness_m", "depth_averaged_velocity_m_s",
                       "arrival_time_s", "p_max_global_pa", "p_peak_pa", "p_plateau_pa",
-                      "undisturbed_particles_final")},
+                      "undisturbed_fluid_particles_final")},
               "speed_up_pair_wall": (a["undisturbed_wall_time_s"] + a["obstacle_wall_time_s"]) /
               (b["undisturbed_wall_time_s"] + b["obstacle_wall_time_s"])}
     atomic_write_json(out / "reservoir.json", result)
