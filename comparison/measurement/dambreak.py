@@ -291,9 +291,15 @@ def analyse(case, t, columns):
         out["p_interp_noise_peak_to_peak_filtered_pa"] = p2p(p_interp)
         out["first_impact_time_star_interp"] = first_rise(t_star, columns["p2_interp"],
                                                           threshold)
-        # the published low-noise scheme's curve beside ours, on the face reading
-        out.update({f"interp_{k}" if k.startswith("p_") else k: v for k, v in
-                    published_scheme_errors(t_star, p_interp, height,
-                                            case.sph.particle_spacing, rho).items()})
+        # the published low-noise scheme's curve beside ours, on the face reading (an
+        # override data folder without those curves says so instead of failing the run)
+        try:
+            published = published_scheme_errors(t_star, p_interp, height,
+                                                case.sph.particle_spacing, rho)
+        except DataNotFound as err:
+            out["published_scheme_missing"] = str(err)
+        else:
+            out.update({f"interp_{k}" if k.startswith("p_") else k: v
+                        for k, v in published.items()})
     filtered = {"p2_box_filtered": p_box, "p2_wall_filtered": p_wall}
     return out, t_star, filtered

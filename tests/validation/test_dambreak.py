@@ -207,3 +207,23 @@ def test_published_scheme_errors_read_their_curves():
     assert own["p_rms_error_vs_second_published_pa"] == pytest.approx(0.0, abs=1e-9)
     assert own["p_rms_error_vs_published_pa"] > 0.2 * RHO_G_H  # they lie far apart
     assert same["published_schemes_rms_difference_pa"] > 0.2 * RHO_G_H
+
+
+@pytest.mark.unit
+def test_an_override_folder_without_the_published_curves_is_said_not_fatal(tmp_path,
+                                                                            monkeypatch):
+    # FLUME_SHARED_DATA naming a copy of the experiment only (the developers' ../shared/data
+    # has no published curves): the analysis runs and names what it could not read
+    import shutil
+
+    from comparison.measurement import reference_data
+
+    shutil.copytree(reference_data.bundled_data_dir() / "zhou1999_openmps",
+                    tmp_path / "zhou1999_openmps")
+    monkeypatch.setenv(reference_data.ENV_VARIABLE, str(tmp_path))
+    case = dambreak_case(0.03)
+    t = np.arange(0.0, 1.5, 0.001)
+    columns = {name: np.zeros(t.size) for name in dambreak.SERIES}
+    out, _, _ = dambreak.analyse(case, t, columns)
+    assert "marrone2011_trixiparticles" in out["published_scheme_missing"]
+    assert "published_h_over_dx" not in out
