@@ -9,6 +9,7 @@ from such a state (start_from): the obstacle run of a pair starts from the undis
 run's state shortly before the front gets to the obstacle position.
 """
 import json
+import time
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -20,11 +21,17 @@ from cases.results import atomic_write_json
 from cases.run_record import RunRecord, write_run_record
 from cases.sensors import Schedule, SurgeFront, WallInterpolationSensor
 
+from .model import BlowUp
 from .operations import ConstantHeadReservoir, InflowBuffer, Outflow
 from .particles import boundary_rows
 from .simulation import Simulation, check_checkpoint, save_checkpoint, start_run
 
 STATE_AT_FRONT = "state_at_front.npz"
+# a run that blows up and may retry (blow_up_retries) goes back to its last checkpoint (or
+# its start) with the time-step factor times this, for the rest of the run; each retry is
+# a record of the run (BLOW_UP_RETRIES), read back when it resumes
+RETRY_TIME_STEP_SCALE = 0.5
+BLOW_UP_RETRIES = "blow_up_retries.json"
 # series whose sensor is the same with and without the obstacle (copied into a run that
 # starts from the undisturbed run's state)
 SHARED_SERIES = ("front", "free_surface", "mass_books")
@@ -224,7 +231,7 @@ def impact_sound_speed(case, model, folder):
 
 def run_flume(case, out_dir, allow_coarse=False, sensor_thicknesses=None, progress=True,
               threads=None, resume=False, save_state_at_front_m=None, start_from=None,
-              stop_rule=None):
+              stop_rule=None, blow_up_retries=0, _retrying=False):
     """Run a flume case until stop_rule holds (StopRuleCriterion; None: to end_time),
     end_time the cap; returns FlumeRecords.
 
@@ -236,7 +243,15 @@ def run_flume(case, out_dir, allow_coarse=False, sensor_thicknesses=None, progre
     state (of a run of the same case without obstacle): this run's fluid and clocks
     begin there, the obstacle added (refused if fluid is already where it goes); the
     series of SHARED_SERIES are copied from the state's folder up to its time. A
-    checkpoint of this run (resume=True) takes precedence over start_from."""
+    checkpoint of this run (resume=True) takes precedence over start_from.
+
+    blow_up_retries: how many times a run that blows up (sph.model.BlowUp) goes back to
+    its last checkpoint, or to its start when it has none, and continues with the
+    time-step factor times RETRY_TIME_STEP_SCALE for the rest of the run (0: it stops
+    there, the failure kept). Each retry (the blow-up, where it went back to, the new
+    factor, the wall time lost) is written to out_dir/BLOW_UP_RETRIES and into the run
+    record's facts; the record's wall time includes the lost legs. A run that has used
+    them all raises the last BlowUp."""
     scene, spacing = case.scene, case.sph.particle_spacing
     if sensor_thicknesses is None:
         sensor_thicknesses = (DEFAULT_SENSOR_THICKNESS_SPACINGS * spacing,)
@@ -257,6 +272,12 @@ def run_flume(case, out_dir, allow_coarse=False, sensor_thicknesses=None, progre
         operations.append(InflowBuffer(scene.inflow_buffer(), spacing, scene.inflow_discharge,
                                        model.prm.rho0, model.prm.c, model.prm.gz))
     resuming = resume and (results.path / "checkpoint.npz").exists()
+    retries_path = results.path / BLOW_UP_RETRIES
+    if resuming or _retrying:
+        retries = json.loads(retries_path.read_text()) if retries_path.exists() else []
+    else:
+        retries = []
+        retries_path.unlink(missing_ok=True)  # a fresh run: an earlier run's retries are not its
     if save_state_at_front_m is not None:
         if not resuming:
             # a fresh run saves its own state: one left in the folder by an earlier run
@@ -306,14 +327,34 @@ def run_flume(case, out_dir, allow_coarse=False, sensor_thicknesses=None, progre
         facts = json.loads(facts_path.read_text()) if facts_path.exists() else {}
         started_from = {"state": str(start_from), "time_s": t0, "front_m": facts.get("front_m")}
         results.write_json("started_from.json", started_from)
-    outcome = simulation.run()
+    if retries:
+        model.scale_time_step(RETRY_TIME_STEP_SCALE ** len(retries))
+    leg_started = time.perf_counter()
+    try:
+        outcome = simulation.run()
+    except BlowUp as err:
+        if len(retries) >= blow_up_retries:
+            raise
+        retries.append(_retry_record(err, checkpoint, model, case, len(retries) + 1,
+                                     time.perf_counter() - leg_started, started_from))
+        atomic_write_json(retries_path, retries)
+        print(f"blow-up ({err}); retry {len(retries)} of {blow_up_retries}: back to t = "
+              f"{retries[-1]['resumed_from_s']:.6g} s with time-step factor "
+              f"{retries[-1]['time_step_factor']:g}")
+        return run_flume(case, out_dir, allow_coarse=allow_coarse,
+                         sensor_thicknesses=sensor_thicknesses, progress=progress,
+                         threads=threads, resume=True,
+                         save_state_at_front_m=save_state_at_front_m, start_from=start_from,
+                         stop_rule=stop_rule, blow_up_retries=blow_up_retries, _retrying=True)
+    lost_wall_s = sum(r["lost_wall_time_s"] for r in retries)
+    wall_time_s = outcome.wall_time_s + lost_wall_s
     saved = results.path / STATE_AT_FRONT
     write_run_record(results.path, RunRecord(
         solver="sph", status=outcome.status, reason=outcome.reason,
         particle_spacing_m=spacing, sensor_thicknesses_m=tuple(sensor_thicknesses),
         simulated_time_s=outcome.simulated_time_s, steps=outcome.steps,
-        wall_time_s=outcome.wall_time_s, particle_steps=outcome.particle_steps,
-        particle_steps_per_s=outcome.particle_steps_per_s,
+        wall_time_s=wall_time_s, particle_steps=outcome.particle_steps,
+        particle_steps_per_s=outcome.particle_steps / wall_time_s if wall_time_s > 0 else 0.0,
         particles=int(model.pa.fluid_idx.size), facts={
             "sound_speed_m_s": model.base_sound_speed,
             "viscosity_max_pa_s": model.prm.viscosity_max,
@@ -323,9 +364,31 @@ def run_flume(case, out_dir, allow_coarse=False, sensor_thicknesses=None, progre
                 "hold_s": impact.hold_s, "switch_front_m": impact.x_switch,
                 "events": impact.events},
             "reservoir_mode": scene.reservoir_mode, "started_from": started_from,
+            "blow_up_retries": retries,
+            "time_step_factor": case.sph.time_step_factor * RETRY_TIME_STEP_SCALE ** len(retries),
             "stop_rule": (stop_rule.record(case.run.end_time) if stop_rule is not None else
                           {"kind": "end_time", "cap_s": case.run.end_time}),
             "diagnostics": model.diagnostics()}))
     return FlumeRecords(results.path, outcome, spacing, tuple(sensor_thicknesses),
                         model.diagnostics(), int(model.pa.fluid_idx.size),
                         saved if saved.exists() else None)
+
+
+def _retry_record(err, checkpoint, model, case, number, leg_wall_s, started_from):
+    """The record of retry `number` after the BlowUp err: where it goes back to (the
+    checkpoint's time, else the run's start), the time-step factor from then on and the
+    wall time [s] of the leg lost since that point."""
+    if checkpoint.exists():
+        with np.load(checkpoint, allow_pickle=False) as data:
+            back_to = float(data["clock_time_s"])
+            wall_at_checkpoint = float(data["clock_wall_time_total_s"]) \
+                if "clock_wall_time_total_s" in data.files else 0.0
+        lost = max(float(getattr(model, "wall_time_total_s", 0.0)) - wall_at_checkpoint, 0.0)
+    else:
+        back_to = float(started_from["time_s"]) if started_from else 0.0
+        lost = leg_wall_s
+    return {"retry": number, "blow_up": str(err), "cause": err.cause,
+            "blow_up_time_s": float(err.time_s), "blow_up_step": int(err.step),
+            "resumed_from_s": back_to,
+            "time_step_factor": case.sph.time_step_factor * RETRY_TIME_STEP_SCALE ** number,
+            "lost_wall_time_s": lost}

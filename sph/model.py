@@ -250,6 +250,17 @@ class Model:
             filter_interval=self.prm.filter_interval if filter_interval is None
             else float(filter_interval))
 
+    def scale_time_step(self, scale):
+        """Multiply the time-step factor (and the collapse threshold dt_min, which is a
+        fraction of it) by scale [-] and take the next step from the new rule; the rates
+        are the state's own, so nothing else changes."""
+        from .integrator import next_time_step
+
+        self.prm = self.prm._replace(time_step_factor=self.prm.time_step_factor * scale,
+                                     dt_min=self.prm.dt_min * scale)
+        with numba_threads(self.threads):
+            self.dt = float(next_time_step(self.pa, self.prm, self.counters.copy()))
+
     # stepping -----------------------------------------------------------------------------
     def _rebuild(self):
         self.nbr_start, self.nbr, self.pair_factor = rebuild_list(self.pa, self.prm)

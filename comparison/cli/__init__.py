@@ -238,7 +238,8 @@ def cmd_run(args):
     from comparison.runs.solvers import make_solver
     solver = make_solver(case, threads=args.threads, ranks=args.ranks,
                          allow_coarse=args.allow_coarse, progress=not args.quiet,
-                         resume=args.resume, grain_restart=args.restart_upstream is not None)
+                         resume=args.resume, grain_restart=args.restart_upstream is not None,
+                         blow_up_retries=args.blow_up_retries)
     restart_upstream = SOLVER_DEFAULT if args.restart_upstream is None \
         else args.restart_upstream
 
@@ -416,6 +417,20 @@ def cmd_calibrate(args):
     return 0 if fit is not None else 1
 
 
+
+def _retry_count(text):
+    """--blow-up-retries: a whole number from 0 to 10."""
+    import argparse
+
+    try:
+        value = int(text)
+    except ValueError:
+        value = -1
+    if not 0 <= value <= 10:
+        raise argparse.ArgumentTypeError(f"--blow-up-retries = {text!r}; allowed: a whole "
+                                         f"number from 0 to 10")
+    return value
+
 def build_parser():
     parser = FlumeParser(prog="flume", description=__doc__)
     sub = parser.add_subparsers(dest="command", required=True)
@@ -495,6 +510,9 @@ def build_parser():
     run.add_argument("--allow-coarse", action="store_true")
     run.add_argument("--resume", action="store_true", help="continue each run of the pair from "
                      "its checkpoint in the results folder (a killed run, or a longer end time)")
+    run.add_argument("--blow-up-retries", type=_retry_count, metavar="N",
+                     help="mud: a run that blows up goes back to its last checkpoint with "
+                     "half the time-step factor, at most N times (default 2; 0: fail at once)")
     run.add_argument("--overwrite", action="store_true", help="the results folder holds "
                      "runs: move them aside (FOLDER.superseded-N) and run afresh")
     run.add_argument("--yes-big", action="store_true", help="go on with a run estimated "

@@ -233,6 +233,11 @@ def summarize_flume(folder, undisturbed=None, undisturbed_folder=None):
                 "stop_rule", "reservoir_mode"):
         if run.get(key) is not None:
             summary[key] = run.get(key)
+    retries = run.get("blow_up_retries") or []
+    summary["blow_up_retries"] = len(retries)
+    if retries:  # where the method became unstable, and the step it went on with
+        summary["blow_up_retry_times_s"] = [float(r["blow_up_time_s"]) for r in retries]
+        summary["time_step_factor"] = float(retries[-1]["time_step_factor"])
     started = run.get("started_from")
     summary["started_from_s"] = float(started["time_s"]) if started else 0.0
     summary["simulated_time_s"] = run.simulated_time_s

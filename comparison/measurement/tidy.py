@@ -209,6 +209,8 @@ def _run_facts(folder):
         if (Path(folder) / run / RUN_RECORD_FILE).exists():
             record = read_run_record(Path(folder) / run)
             facts[f"{run}_wall_time_s"] = record.get("wall_time_s")
+            # a run that blew up and went on at a smaller time step (sph.flume_run)
+            facts[f"{run}_blow_up_retries"] = len(record.get("blow_up_retries") or [])
             facts.setdefault("sound_speed_m_s", record.get("sound_speed_m_s"))
             facts.setdefault("viscosity_max_pa_s", record.get("viscosity_max_pa_s"))
     walls = [v for k, v in facts.items() if k.endswith("_wall_time_s") and _finite(v)]

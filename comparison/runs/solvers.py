@@ -66,12 +66,20 @@ def finished_run(case, out_dir):
     return record.finished and as_run == case.to_toml()
 
 
+# a pair or campaign run of the mud goes back to its last checkpoint at half the time step
+# up to twice before it fails: the 16 deg, 2.5 mm obstacle run blew up at 2.703 s (a
+# tensile collapse in the nappe behind the wall) and ran past it at half the step
+DEFAULT_BLOW_UP_RETRIES = 2
+
+
 @dataclass
 class SphSolver:
     """The SPH core (sph.flume_run.run_flume). threads: numba threads; resume: continue
     from the checkpoint in the folder; skip_finished: leave a folder holding a finished
     run of the same case as it is; sensor_thickness_spacings: wall-sensor thicknesses
-    L_c in particle spacings (empty: the default)."""
+    L_c in particle spacings (empty: the default); blow_up_retries: how often a run that
+    blows up goes back to its last checkpoint with half the time-step factor (run_flume;
+    each retry is in the run record, blow_up_retries)."""
 
     threads: int | None = None
     allow_coarse: bool = False
@@ -79,6 +87,7 @@ class SphSolver:
     resume: bool = False
     skip_finished: bool = False
     sensor_thickness_spacings: tuple = ()
+    blow_up_retries: int = DEFAULT_BLOW_UP_RETRIES
     capabilities = Capabilities(restarts_from_state=True, stops_on_rule=True,
                                 switches_sound_speed=True, seeds_realization=True)
 
@@ -102,7 +111,8 @@ class SphSolver:
                             progress=self.progress, threads=self.threads, resume=self.resume,
                             sensor_thicknesses=self.sensor_thicknesses(case),
                             save_state_at_front_m=save_state_at_front_m,
-                            start_from=start_from, stop_rule=stop_rule)
+                            start_from=start_from, stop_rule=stop_rule,
+                            blow_up_retries=self.blow_up_retries)
         return RunOutcome(Path(records.folder), records.saved_state)
 
 
@@ -158,11 +168,14 @@ class GrainSolver:
 
 def make_solver(case, threads=None, ranks=None, allow_coarse=False, progress=True,
                 resume=False, skip_finished=False, sensor_thickness_spacings=(),
-                grain_restart=False):
+                grain_restart=False, blow_up_retries=None):
     """The solver of the case's kind (SphSolver or GrainSolver), with these options
-    (grain_restart: GrainSolver's restart)."""
+    (grain_restart: GrainSolver's restart; blow_up_retries: SphSolver's, None for its
+    default)."""
     if case.solver == "sph":
         return SphSolver(threads=threads, allow_coarse=allow_coarse, progress=progress,
                          resume=resume, skip_finished=skip_finished,
-                         sensor_thickness_spacings=tuple(sensor_thickness_spacings))
+                         sensor_thickness_spacings=tuple(sensor_thickness_spacings),
+                         blow_up_retries=DEFAULT_BLOW_UP_RETRIES if blow_up_retries is None
+                         else int(blow_up_retries))
     return GrainSolver(ranks=ranks, skip_finished=skip_finished, restart=grain_restart)
