@@ -189,8 +189,9 @@ class DemNumerics:
 
     dimension: 2 = the study's model, spheres (a sphere's mass and moment of
     inertia) whose centres stay in the vertical x-z plane, quantities per unit
-    width (dem_bridge.geometry.flow_width: one mean diameter); 3 = the periodic 3D
-    slab (a check of width effects). time_step [s] (None: derived from the contact
+    width (dem_bridge.geometry.flow_width: one mean diameter), the default; 3 = the
+    periodic 3D slab (a check of width effects). Left out, it is 2, or 3 when a
+    slab_width is given (a case written before the 2D model, a slab with its width). time_step [s] (None: derived from the contact
     time sqrt(m/kn) by time_step_fraction); slab_width [m] of the 3D periodic slab
     (3D only: refused in 2D; DEFAULT_SLAB_WIDTH when left out in 3D); neighbour
     skin [m] (None: derived from the grain size); seed (a prime > 10000, as
@@ -206,7 +207,7 @@ class DemNumerics:
     grains' diameters), written by Python on a loose lattice and settled in LIGGGHTS.
     """
 
-    dimension: int = quantity("dimension", "count", choices=(2, 3), default=3)
+    dimension: int | None = quantity("dimension", "count", choices=(2, 3), optional=True)
     time_step: float | None = quantity("time_step_s", "s", low=0.0, high=1e-2,
                                        low_inclusive=False, optional=True)
     time_step_fraction: float = quantity("time_step_fraction", "", low=0.0, high=1.0,
@@ -232,6 +233,8 @@ class DemNumerics:
 
     def __post_init__(self):
         check_dataclass(self, "dem")
+        if self.dimension is None:
+            object.__setattr__(self, "dimension", 2 if self.slab_width is None else 3)
         if self.dimension == 2 and self.slab_width is not None:
             raise CaseError(f"dem.slab_width_m = {self.slab_width!r}: not allowed with "
                             f"dem.dimension = 2 (grains in one plane; per-width quantities use "

@@ -288,3 +288,18 @@ def test_grain_dimension_option_round_trips_and_refuses_a_slab_width_in_2d():
     assert dataclasses.replace(plane.dem, dimension=3).slab_width == 0.01
     with pytest.raises(CaseError, match=r"dem.dimension = 4: not allowed; allowed: one of 2, 3"):
         loads_case(text.replace("dimension = 2", "dimension = 4"))
+
+
+def test_grains_are_2d_unless_the_case_asks_for_the_slab():
+    """dem.dimension left out: the study's 2D model, or the slab when a slab width is given
+    (a case written before the 2D model); given, it is kept either way."""
+    text = load_case("grain_flume").to_toml()
+    without = "\n".join(line for line in text.splitlines() if not line.startswith("dimension"))
+    assert loads_case(without).dem.dimension == 3  # the width says slab
+    bare = "\n".join(line for line in without.splitlines()
+                     if not line.startswith("slab_width_m"))
+    plane = loads_case(bare)
+    assert plane.dem.dimension == 2 and plane.dem.slab_width is None
+    assert loads_case(plane.to_toml()) == plane  # written out with its dimension
+    assert "dimension = 2" in plane.to_toml()
+    assert load_case("grain_avalanche_2d").dem.dimension == 2
