@@ -1,6 +1,6 @@
-"""`flume check restart|inflow|reservoir|settings|dimension`: the mud flume's restart,
-inflow, short-reservoir and settings checks (comparison.runs.flume_checks) and the grains' 2D-against-3D-slab check
-(comparison.runs.grain_checks), one JSON object on stdout (the dimension check's progress
+"""`flume check restart|inflow|reservoir|settings|dimension|grain-restart`: the mud flume's
+restart, inflow, short-reservoir and settings checks (comparison.runs.flume_checks) and the
+grains' 2D-against-3D-slab and restart checks (comparison.runs.grain_checks), one JSON object on stdout (the dimension check's progress
 and table on stderr)."""
 import json
 import sys
@@ -17,13 +17,14 @@ def register(sub):
     """Add `flume check` to the `flume` command's subparsers."""
     parser = sub.add_parser("check", help="mud-flume checks: restart from the undisturbed "
                             "state, inflow against the reservoir, settings against the "
-                            "study's; grains: dimension, 2D against the 3D slab (JSON on "
-                            "stdout)")
+                            "study's; grains: dimension, 2D against the 3D slab, and "
+                            "grain-restart, the restarted obstacle run against one from "
+                            "t = 0 (JSON on stdout)")
     parser.add_argument("check", choices=sorted({**FLUME_CHECKS, **GRAIN_CHECKS}))
     parser.add_argument("--spacing", type=float, default=0.005, help="particle spacing [m]")
     parser.add_argument("--slope", type=float, default=12.0, help="slope [deg]")
     parser.add_argument("--out", help="results folder (default results/flume_checks_<mm>mm; "
-                        "dimension: results/grain_dimension)")
+                        "grains: results/grain_<check>)")
     parser.add_argument("--threads", type=int, default=1, help="numba threads")
     parser.add_argument("--sound-speeds", default="60,90",
                         help="settings: further speeds of sound [m/s] run at our eta_max")
@@ -37,11 +38,11 @@ def register(sub):
                         help="reservoir: the short reservoir's length [m], kept to the same "
                         "level at the gate")
     parser.add_argument("--offset", type=float, default=DEFAULT_OFFSET_DEG,
-                        help="dimension: each model's slope theta_min + offset [deg]")
+                        help="grains: each model's slope theta_min + offset [deg]")
     parser.add_argument("--seeds", type=int, default=3,
-                        help="dimension: seeds per dimension (>= 2)")
+                        help="grains: seeds per dimension or variant (>= 2)")
     parser.add_argument("--summarize", action="store_true",
-                        help="dimension: run nothing; OUT/dimension.json from the finished "
+                        help="grains: run nothing; OUT/<check>.json from the finished "
                         "pairs in OUT")
     parser.set_defaults(func=cmd_check)
 

@@ -16,6 +16,17 @@ OUT/<check>.json:
       combined standard error and how many standard errors apart
       (comparison.formulas.ensemble_difference).
 
+  flume check grain-restart [--offset DEG] [--seeds N] [--out DIR]
+      the 2D grain pair with its obstacle run restarted from the undisturbed run's
+      state (GrainSolver(restart=True): the state written when the furthest grain is
+      GRAIN_RESTART_UPSTREAM_M before the wall face) against the same pair's obstacle
+      run from t = 0, on the dimension check's 2D scene (theta_min + offset), N seeds.
+      Both obstacle runs of a seed follow the same undisturbed run (run once, with the
+      state saved, and copied), so each seed gives a paired difference; per variant the
+      seed mean and standard error of RESTART_QUANTITIES, and restart - from t = 0 both
+      as two ensembles (ensemble_difference) and as the mean of the per-seed differences
+      with its standard error; and the obstacle run's wall time and atom-steps saved.
+
 Seeds run alternately (2D seed 1, 3D seed 1, 2D seed 2, ...), so that a stopped check
 holds both dimensions at equal seed counts, and OUT/dimension.json is written after each
 round; finished pairs of the same definition are kept and not run again (`--summarize`
@@ -25,8 +36,12 @@ seed standard deviation (one draw from an ensemble of that spread), and the JSON
 and its load at the time.
 """
 import dataclasses
+import json
 import math
+import shutil
 from pathlib import Path
+
+import numpy as np
 
 
 from cases import load_case
@@ -36,7 +51,7 @@ from comparison.formulas.ensemble_difference import ensemble_difference
 from comparison.measurement.tidy import case_row
 from comparison.runs.ensemble import ensemble_statistics, run_seed_ensemble, with_seed
 from comparison.runs.pair import run_pair
-from comparison.runs.solvers import make_solver
+from comparison.runs.solvers import GrainSolver, make_solver
 
 PLANE_CASE = "grain_avalanche_2d"
 SLAB_CASE = "grain_flume"
@@ -218,4 +233,143 @@ def check_dimension(out, seeds=3, offset_deg=DEFAULT_OFFSET_DEG, progress=print,
     return result
 
 
-CHECKS = {"dimension": check_dimension}
+# the restart check's quantities: the dimension check's, and the wall pressures themselves
+RESTART_QUANTITIES = DIMENSION_QUANTITIES + (
+    ("p_max_global_pa", "P_max [Pa]"), ("p_plateau_pa", "P_plateau [Pa]"))
+RESTART_VARIANTS = ("restart", "from_t0")
+
+
+def _copy_undisturbed(source_pair, target_pair):
+    """Give target_pair the undisturbed run of source_pair (once; a finished copy is kept)."""
+    target = Path(target_pair) / "undisturbed"
+    if not (target / "summary.json").exists():
+        if target.exists():
+            shutil.rmtree(target)
+        target.parent.mkdir(parents=True, exist_ok=True)
+        shutil.copytree(Path(source_pair) / "undisturbed", target)
+
+
+def run_restart_pairs(case, out, seeds, progress=print, after_each=None):
+    """Seed k: the restarted pair into out/restart/seed_k, then the obstacle run from t = 0
+    after the same undisturbed run into out/from_t0/seed_k; finished runs are kept."""
+    restarted = GrainSolver(ranks=1, skip_finished=True, restart=True)
+    from_t0 = GrainSolver(ranks=1, skip_finished=True, restart=False)
+
+    def restart_pair(c, folder):
+        return run_pair(c, folder, restarted)
+
+    def full_pair(c, folder):
+        seed_name = Path(folder).name
+        _copy_undisturbed(Path(out) / "restart" / seed_name, folder)
+        return run_pair(c, folder, from_t0, restart_upstream_m=None)
+
+    for count in range(1, seeds + 1):
+        run_seed_ensemble(case, Path(out) / "restart", count, restart_pair, progress=progress)
+        run_seed_ensemble(case, Path(out) / "from_t0", count, full_pair, progress=progress)
+        if after_each is not None:
+            after_each()
+
+
+def _obstacle_cost(seed_folder):
+    """(wall time [s], atom-steps) of a pair folder's obstacle run (NaN when unknown)."""
+    try:
+        record = json.loads((Path(seed_folder) / "obstacle" / "run.json").read_text())
+    except (OSError, ValueError):
+        return float("nan"), float("nan")
+    return (float(record.get("wall_time_s", float("nan"))),
+            float(record.get("particle_steps", float("nan"))))
+
+
+def restart_result(case, out, progress=print):
+    """The check's figures from the finished pairs under out/restart and out/from_t0."""
+    out = Path(out)
+    rows = {v: {r["case_id"]: r for r in dimension_rows(case, out / v, progress)}
+            for v in RESTART_VARIANTS}
+    both = sorted(set(rows["restart"]) & set(rows["from_t0"]), key=lambda k: int(k[5:]))
+    result = {"scene": f"{SCENE_CAMPAIGN} campaign, group {SCENE_GROUP}, 2D",
+              "case": case.name, "slope_deg": case.scene.slope_deg,
+              "restart_upstream_m": GrainSolver(restart=True).capabilities.restart_upstream_m,
+              "seeds_paired": len(both), "variants": {}, "restart_minus_from_t0": {}}
+    stats = {}
+    for variant in RESTART_VARIANTS:
+        listed = [rows[variant][k] for k in both]
+        numeric = ensemble_statistics(listed)["numeric"] if listed else {}
+        stats[variant] = numeric
+        walls, steps = zip(*[_obstacle_cost(out / variant / k) for k in both]) if both \
+            else ((), ())
+        result["variants"][variant] = {
+            "seeds": [r.get("seed") for r in listed],
+            "quantities": {key: numeric.get(key) for key, _ in RESTART_QUANTITIES},
+            "regimes": [r.get("regime") for r in listed],
+            "obstacle_wall_time_s": float(np.nanmean(walls)) if walls else float("nan"),
+            "obstacle_atom_steps": float(np.nanmean(steps)) if steps else float("nan")}
+    nan = {"mean": float("nan"), "sem": float("nan")}
+    for key, _ in RESTART_QUANTITIES:
+        a, b = stats["restart"].get(key, nan), stats["from_t0"].get(key, nan)
+        entry = ensemble_difference(a["mean"], a["sem"], b["mean"], b["sem"]).as_dict()
+        paired = np.array([float(rows["restart"][k].get(key, float("nan")))
+                           - float(rows["from_t0"][k].get(key, float("nan"))) for k in both])
+        paired = paired[np.isfinite(paired)]
+        if paired.size >= 2:
+            sem = float(np.std(paired, ddof=1) / math.sqrt(paired.size))
+            mean = float(np.mean(paired))
+            entry["paired"] = {"mean": mean, "standard_error": sem, "seeds": int(paired.size),
+                               "standard_errors_apart": abs(mean) / sem if sem > 0 else
+                               (0.0 if mean == 0 else float("inf"))}
+        entry["relative"] = a["mean"] / b["mean"] - 1.0 if b["mean"] else float("nan")
+        result["restart_minus_from_t0"][key] = entry
+    full = result["variants"]["from_t0"]
+    part = result["variants"]["restart"]
+    result["obstacle_atom_steps_saved_fraction"] = 1.0 - part["obstacle_atom_steps"] / \
+        full["obstacle_atom_steps"] if full["obstacle_atom_steps"] else float("nan")
+    result["obstacle_wall_time_saved_fraction"] = 1.0 - part["obstacle_wall_time_s"] / \
+        full["obstacle_wall_time_s"] if full["obstacle_wall_time_s"] else float("nan")
+    atomic_write_json(out / "grain_restart.json", result)
+    return result
+
+
+def restart_table(result):
+    """The result as a short text table: mean +- standard error per variant, the paired
+    difference and how many standard errors apart."""
+    lines = [f"{'':16s} {'restarted':>22s} {'from t = 0':>22s} {'paired difference':>24s} "
+             f"{'n sigma':>8s}",
+             f"{'seeds paired':16s} {result['seeds_paired']:>22d}"]
+
+    def cell(stats):
+        if not stats:
+            return f"{'-':>22s}"
+        return f"{stats['mean']:>11.4g} +- {stats['sem']:<8.2g}"
+
+    for key, label in RESTART_QUANTITIES:
+        d = result["restart_minus_from_t0"][key].get("paired")
+        tail = (f"{d['mean']:>12.4g} +- {d['standard_error']:<9.2g} "
+                f"{d['standard_errors_apart']:>8.2f}") if d else ""
+        lines.append(f"{label:16s} {cell(result['variants']['restart']['quantities'][key])} "
+                     f"{cell(result['variants']['from_t0']['quantities'][key])} {tail}")
+    lines.append(f"obstacle run atom-steps saved: "
+                 f"{result['obstacle_atom_steps_saved_fraction']:.1%}, wall time saved: "
+                 f"{result['obstacle_wall_time_saved_fraction']:.1%}")
+    return "\n".join(lines)
+
+
+def check_grain_restart(out, seeds=3, offset_deg=DEFAULT_OFFSET_DEG, progress=print,
+                        summarize_only=False):
+    """Run the restart check into out (out/restart, out/from_t0: seed ensembles of pairs);
+    writes out/grain_restart.json after each seed (a stopped check keeps its figures) and
+    returns its content. summarize_only: run nothing, derive it from the finished pairs."""
+    if seeds < 2:
+        raise ValueError(f"--seeds = {seeds!r}: allowed: >= 2 (a standard error needs two)")
+    if not math.isfinite(offset_deg):
+        raise ValueError(f"--offset = {offset_deg!r}: allowed: a finite angle [deg]")
+    out = Path(out)
+    out.mkdir(parents=True, exist_ok=True)
+    case = dimension_cases(offset_deg)[0]["2d"]
+    if not summarize_only:
+        run_restart_pairs(case, out, seeds, progress=progress,
+                          after_each=lambda: restart_result(case, out, progress))
+    result = restart_result(case, out, progress)
+    progress(restart_table(result))
+    return result
+
+
+CHECKS = {"dimension": check_dimension, "grain-restart": check_grain_restart}

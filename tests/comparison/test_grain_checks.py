@@ -126,3 +126,49 @@ def test_only_pairs_of_the_checks_definition_are_read(tmp_path):
     assert [r["seed"] for r in rows] == [10007, 10009]
     assert rows[0]["flow_thickness_m"] == 0.01
     assert len(said) == 1 and "seed_2" in said[0]
+
+
+def test_restart_check_pairs_the_seeds_and_counts_the_saving(tmp_path):
+    """The restart check's figures from hand-made finished pairs: per-seed (paired)
+    differences against numpy, the two-ensemble difference beside them, the obstacle
+    run's saving from the run records; a seed finished in one variant only is left out."""
+    import json
+
+    import numpy as np
+
+    from cases.results import SUMMARY_SCHEMA_VERSION
+    from cases.run_record import RunRecord, write_run_record
+    from comparison.runs.ensemble import with_seed
+    from comparison.runs.grain_checks import restart_result
+
+    case = dimension_cases()[0]["2d"]
+    thickness = {"restart": [0.0101, 0.0097, 0.0104], "from_t0": [0.0100, 0.0099, 0.0100]}
+    cost = {"restart": (60.0, 7.0e8), "from_t0": (80.0, 1.0e9)}
+    for variant, values in thickness.items():
+        for k, h in enumerate(values + ([0.02] if variant == "restart" else []), start=1):
+            folder = tmp_path / variant / f"seed_{k}"
+            ran = with_seed(case, 10007 + 2 * k)
+            for run in ("undisturbed", "obstacle"):
+                (folder / run).mkdir(parents=True)
+                (folder / run / "case.toml").write_text(ran.to_toml())
+            write_run_record(folder / "obstacle", RunRecord(
+                solver="dem", status="finished", reason="reached end_time",
+                particle_spacing_m=0.001, sensor_thicknesses_m=(0.001,),
+                simulated_time_s=0.45, steps=1000, wall_time_s=cost[variant][0],
+                particle_steps=int(cost[variant][1]),
+                particle_steps_per_s=cost[variant][1] / cost[variant][0], particles=2000))
+            (folder / "summary.json").write_text(json.dumps(
+                {"schema_version": SUMMARY_SCHEMA_VERSION, "material": "grain",
+                 "flow_thickness_m": h, "depth_averaged_velocity_m_s": 0.4}))
+    result = restart_result(case, tmp_path, progress=lambda text: None)
+    assert result["seeds_paired"] == 3
+    d = result["restart_minus_from_t0"]["flow_thickness_m"]
+    diff = np.array(thickness["restart"]) - np.array(thickness["from_t0"])
+    assert d["paired"]["mean"] == pytest.approx(diff.mean(), rel=1e-12)
+    assert d["paired"]["standard_error"] == pytest.approx(diff.std(ddof=1) / np.sqrt(3),
+                                                          rel=1e-12)
+    sem = [np.std(v, ddof=1) / np.sqrt(3) for v in thickness.values()]
+    assert d["standard_error"] == pytest.approx(np.hypot(*sem), rel=1e-12)
+    assert result["obstacle_atom_steps_saved_fraction"] == pytest.approx(0.3)
+    assert result["obstacle_wall_time_saved_fraction"] == pytest.approx(0.25)
+    assert (tmp_path / "grain_restart.json").exists()
