@@ -27,9 +27,10 @@ import numpy as np
 
 from cases import loads_case
 
-from .integrator import COUNTER, _correct, _predict, next_time_step, rebuild_list
+from .integrator import COUNTER, _correct, _predict, next_time_step, rate_scratch, rebuild_list
+from .integrator import forces as integrator_forces
 from .interactions import (extrapolate_boundary_flow, extrapolate_boundary_stress,
-                           momentum_and_continuity, strain_rate_and_stress)
+                           strain_rate_and_stress)
 from .model import Model
 
 SPACING = 0.001
@@ -102,19 +103,11 @@ def time_phases(model, repeats=20):
                                     prm.period, pa.shepard_sum, pa.tau_xx, pa.tau_zz, pa.tau_xz,
                                     pa.viscosity, prm.kernel)
 
-    # the benchmark's case uses the shipped diffusion form, which needs no density gradient
-    no_gradient = np.zeros(0)
+    # the step loop's scratch and dispatch (the lean Laplacian sweep for these numerics)
+    scratch = rate_scratch(pa, prm)
 
     def forces():
-        momentum_and_continuity(pa.x, pa.z, pa.u, pa.w, pa.rho, pa.p, pa.mass, pa.kind, start,
-                                nbr, pa.fluid_idx, prm.h, prm.period, prm.rho0, prm.c, prm.gx,
-                                prm.gz, prm.density_diffusion, prm.artificial_viscosity, pair,
-                                pa.tau_xx, pa.tau_zz, pa.tau_xz, pa.viscosity,
-                                prm.viscous_laplacian, prm.repulsion_radius,
-                                prm.repulsion_strength, prm.tensile_correction,
-                                prm.tensile_reference_kernel, pa.ax, pa.az, pa.drho,
-                                prm.kernel, prm.diffusion_form, no_gradient, no_gradient,
-                                prm.viscosity_form, pa.normal_x, pa.normal_z, pa.slip)
+        integrator_forces(pa, prm, start, nbr, pair, *scratch)
 
     counters = model.counters.copy()
 

@@ -20,6 +20,7 @@ from .interactions import (DIFFUSION_RENORMALISED, FLUID, WALL_MIRROR_POINT, equ
                            mirror_point_flow, momentum_and_continuity,
                            renormalised_density_gradient, strain_rate_and_stress,
                            time_step_limits)
+from .laplacian_momentum import laplacian_momentum_and_continuity, reciprocal_densities
 from .neighbours import build_pair_list, max_displacement_sq
 from .shifting import (SHIFT_FICKIAN_TAYLOR, SHIFT_OFF, apply_shift, concentration_gradient,
                        shift_displacements)
@@ -53,24 +54,62 @@ COUNTER = {name: k for k, name in enumerate(COUNTER_NAMES)}  # index of each, by
 
 
 @numba.njit(cache=True)
-def density_gradient_scratch(pa, prm):
-    """Arrays for the renormalised density gradients [kg/m^4] that evaluate_rates_into
-    fills: one entry per particle for that diffusion form, none otherwise."""
+def uses_laplacian_sweep(prm):
+    """Whether the forces take sph.laplacian_momentum's lean sweep: the Morris Laplacian,
+    the hydrostatic diffusion form and no artificial viscosity (the mud's numerics)."""
+    return prm.viscous_laplacian and prm.artificial_viscosity == 0.0 and \
+        prm.diffusion_form != DIFFUSION_RENORMALISED
+
+
+@numba.njit(cache=True)
+def rate_scratch(pa, prm):
+    """Per-particle arrays that evaluate_rates_into fills: the renormalised density
+    gradients [kg/m^4] (that diffusion form only) and 1/rho, P/rho^2 (the lean sweep
+    only); empty where not used."""
     n_grad = pa.x.shape[0] if prm.diffusion_form == DIFFUSION_RENORMALISED else 0
-    return np.zeros(n_grad), np.zeros(n_grad)
+    n_lean = pa.x.shape[0] if uses_laplacian_sweep(prm) else 0
+    return np.zeros(n_grad), np.zeros(n_grad), np.zeros(n_lean), np.zeros(n_lean)
 
 
 @numba.njit(cache=True)
 def evaluate_rates(pa, prm, nbr_start, nbr, pair_factor):
     """All rates at the current positions, velocities and densities (see interactions)."""
-    grad_rho_x, grad_rho_z = density_gradient_scratch(pa, prm)
-    evaluate_rates_into(pa, prm, nbr_start, nbr, pair_factor, grad_rho_x, grad_rho_z)
+    grad_rho_x, grad_rho_z, inv_rho, pressure_term = rate_scratch(pa, prm)
+    evaluate_rates_into(pa, prm, nbr_start, nbr, pair_factor, grad_rho_x, grad_rho_z, inv_rho,
+                        pressure_term)
 
 
 @numba.njit(cache=True)
-def evaluate_rates_into(pa, prm, nbr_start, nbr, pair_factor, grad_rho_x, grad_rho_z):
-    """evaluate_rates with the density-gradient arrays given (density_gradient_scratch),
-    so that the step loop allocates nothing per step."""
+def forces(pa, prm, nbr_start, nbr, pair_factor, grad_rho_x, grad_rho_z, inv_rho,
+           pressure_term):
+    """Accelerations and density rates of the fluid (the lean sweep where it applies,
+    interactions.momentum_and_continuity otherwise); scratch from rate_scratch."""
+    if inv_rho.shape[0]:
+        reciprocal_densities(pa.rho, pa.p, inv_rho, pressure_term)
+        laplacian_momentum_and_continuity(
+            pa.x, pa.z, pa.u, pa.w, pa.rho, inv_rho, pressure_term, pa.mass, pa.kind,
+            nbr_start, nbr, pa.fluid_idx, prm.h, prm.period, prm.rho0, prm.c, prm.gx, prm.gz,
+            prm.density_diffusion, pair_factor, pa.viscosity, prm.repulsion_radius,
+            prm.repulsion_strength, prm.tensile_correction, prm.tensile_reference_kernel,
+            pa.ax, pa.az, pa.drho, prm.kernel, pa.normal_x, pa.normal_z, pa.slip,
+            prm.continuity_mirror)
+        return
+    momentum_and_continuity(pa.x, pa.z, pa.u, pa.w, pa.rho, pa.p, pa.mass, pa.kind, nbr_start,
+                            nbr, pa.fluid_idx, prm.h, prm.period, prm.rho0, prm.c, prm.gx,
+                            prm.gz, prm.density_diffusion, prm.artificial_viscosity,
+                            pair_factor, pa.tau_xx, pa.tau_zz, pa.tau_xz, pa.viscosity,
+                            prm.viscous_laplacian, prm.repulsion_radius, prm.repulsion_strength,
+                            prm.tensile_correction, prm.tensile_reference_kernel,
+                            pa.ax, pa.az, pa.drho, prm.kernel, prm.diffusion_form, grad_rho_x,
+                            grad_rho_z, prm.viscosity_form, pa.normal_x, pa.normal_z, pa.slip,
+                            prm.continuity_mirror)
+
+
+@numba.njit(cache=True)
+def evaluate_rates_into(pa, prm, nbr_start, nbr, pair_factor, grad_rho_x, grad_rho_z, inv_rho,
+                        pressure_term):
+    """evaluate_rates with the scratch arrays given (rate_scratch), so that the step loop
+    allocates nothing per step."""
     equation_of_state(pa.rho, pa.p, pa.fluid_idx, prm.rho0, prm.c)
     if prm.wall_treatment == WALL_MIRROR_POINT:
         mirror_point_flow(pa.x, pa.z, pa.u, pa.w, pa.rho, pa.p, pa.mass, pa.kind, pa.mirror_x,
@@ -96,15 +135,7 @@ def evaluate_rates_into(pa, prm, nbr_start, nbr, pair_factor, grad_rho_x, grad_r
         renormalised_density_gradient(pa.x, pa.z, pa.rho, pa.mass, pa.kind, nbr_start, nbr,
                                       pa.fluid_idx, prm.period, pair_factor, grad_rho_x,
                                       grad_rho_z)
-    momentum_and_continuity(pa.x, pa.z, pa.u, pa.w, pa.rho, pa.p, pa.mass, pa.kind, nbr_start,
-                            nbr, pa.fluid_idx, prm.h, prm.period, prm.rho0, prm.c, prm.gx,
-                            prm.gz, prm.density_diffusion, prm.artificial_viscosity,
-                            pair_factor, pa.tau_xx, pa.tau_zz, pa.tau_xz, pa.viscosity,
-                            prm.viscous_laplacian, prm.repulsion_radius, prm.repulsion_strength,
-                            prm.tensile_correction, prm.tensile_reference_kernel,
-                            pa.ax, pa.az, pa.drho, prm.kernel, prm.diffusion_form, grad_rho_x,
-                            grad_rho_z, prm.viscosity_form, pa.normal_x, pa.normal_z, pa.slip,
-                            prm.continuity_mirror)
+    forces(pa, prm, nbr_start, nbr, pair_factor, grad_rho_x, grad_rho_z, inv_rho, pressure_term)
 
 
 @numba.njit(cache=True)
@@ -240,7 +271,7 @@ def advance(pa, prm, nbr_start, nbr, pair_factor, time, dt, t_end, max_steps, st
     grad_x, grad_z = np.zeros(n_shift), np.zeros(n_shift)
     divergence, shift_x, shift_z = np.zeros(n_shift), np.zeros(n_shift), np.zeros(n_shift)
     rho_grad_x, rho_grad_z = np.zeros(n_shift), np.zeros(n_shift)
-    density_grad_x, density_grad_z = density_gradient_scratch(pa, prm)
+    density_grad_x, density_grad_z, inv_rho, pressure_term = rate_scratch(pa, prm)
     while time < t_end:
         if steps_here >= max_steps:
             return time, dt, step_count, STATUS_MAX_STEPS, -1, nbr_start, nbr, pair_factor
@@ -253,7 +284,7 @@ def advance(pa, prm, nbr_start, nbr, pair_factor, time, dt, t_end, max_steps, st
             nbr_start, nbr, pair_factor = rebuild_list(pa, prm)
             counters[5] += 1
         evaluate_rates_into(pa, prm, nbr_start, nbr, pair_factor, density_grad_x,
-                            density_grad_z)
+                            density_grad_z, inv_rho, pressure_term)
         _correct(pa, step)
         step_count += 1
         steps_here += 1

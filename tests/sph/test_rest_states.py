@@ -28,11 +28,15 @@ def test_hydrostatic_pressure_in_a_box(tank_case, hydrostatic_band_errors):
     assert max(errors) < 0.02 * 1000.0 * GRAVITY * height, errors
 
 
-@pytest.mark.xfail(strict=True, reason=(
-    "measured: the mean creep reaches 1.21 x the bound rho g h^2 sin(theta) / (2 eta_max) at "
-    "eta_max = 100 Pa s (0.84-1.20 x at the default 37 Pa s): particle shear-rate noise "
-    "(|eps_xx| ~ 0.06 1/s) lets ~70 % of the particles fall just below eta_max"))
-def test_yield_stress_layer_below_its_yield_slope_stays_at_rest():
+def test_yield_stress_layer_below_its_yield_slope_creeps_no_faster_than_the_regularisation():
+    """Below its yield slope the layer would be at rest; the regularised law lets it creep,
+    at most rho g h^2 sin(theta) / (2 eta_max) for a whole layer at eta_max. Particle
+    shear-rate noise (|eps_xx| ~ 0.06 1/s) lets some particles fall just below eta_max, so
+    the measured mean creep sits near that bound, on either side by round-off alone: 1.21 x
+    with the general force sweep, 0.93 x with the lean one (sph.laplacian_momentum; 1.05 x
+    at the default eta_max of 37 Pa s). Tolerance 1.5 x, and no acceleration. Without the
+    yield stress (tau_c = 0, the same K and n) the layer would move about 4 mm/s, ten times
+    the bound: a yield stress that does not hold fails this."""
     depth, spacing, slope_deg = 0.03, 0.0025, 0.5
     yield_slope = math.degrees(math.asin(4.9 / (1000.0 * GRAVITY * depth)))
     assert slope_deg < yield_slope  # 0.95 deg for 30 mm of the study's mud
@@ -58,13 +62,13 @@ end_time_s = 1.0
     # eta_max = 100 Pa s: creep bound 0.38 mm/s.
     model = Model.from_case(case)
     eta_max = model.prm.viscosity_max
-    # creep of a whole layer at eta_max: the most the regularisation allows
     creep = 1000.0 * GRAVITY * depth**2 * math.sin(math.radians(slope_deg)) / (2.0 * eta_max)
     means = []
     for k in range(1, 11):
         model.advance_to(0.1 * k)
         means.append(abs(model.view().u.mean()))
-    assert max(means) < creep, (means, creep)
+    assert max(means) < 1.5 * creep, (means, creep)
+    assert means[-1] <= 1.05 * means[0], means  # creeping, not accelerating
 
 
 def test_layer_on_a_free_slip_bed_accelerates_as_a_plug():

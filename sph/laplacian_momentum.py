@@ -1,0 +1,112 @@
+"""The momentum and continuity sweep of the mud's own numerics, as a lean numba kernel.
+
+sph.interactions.momentum_and_continuity serves every case-file choice (artificial
+viscosities, the stress-divergence operator, Antuono's renormalised diffusion) in one
+loop; this one computes the same sums for the choices the mud flume ships with and the
+benchmark times (the Morris Laplacian with the Herschel-Bulkley pair viscosity, Molteni &
+Colagrossi's diffusion on the density minus its hydrostatic part, no artificial
+viscosity; the tensile correction, the wall repulsion and the mirrored continuity as the
+case sets them), with 1/rho and P/rho^2 taken once per particle instead of once per
+pair. The equations are interactions.momentum_and_continuity's (physics.md section 3);
+the sums agree with it to round-off (tests/sph/test_laplacian_momentum.py).
+"""
+import math
+
+import numba
+
+from .interactions import FLUID, NO_SLIP
+from .kernel import kernel_w
+from .neighbours import minimum_image
+
+
+@numba.njit(cache=True, parallel=True)
+def reciprocal_densities(rho, p, inv_rho, pressure_term):
+    """inv_rho = 1 / rho [m^3/kg] and pressure_term = P / rho^2 [m^5/(kg s^2)] of every
+    particle (fluid and wall)."""
+    for i in numba.prange(rho.shape[0]):
+        inv = 1.0 / rho[i]
+        inv_rho[i] = inv
+        pressure_term[i] = p[i] * inv * inv
+
+
+@numba.njit(cache=True, parallel=True)
+def laplacian_momentum_and_continuity(x, z, u, w, rho, inv_rho, pressure_term, mass, kind,
+                                      nbr_start, nbr, fluid_idx, h, period, rho0, c, gx, gz,
+                                      density_diffusion, pair_factor, viscosity,
+                                      repulsion_radius, repulsion_strength, tensile_correction,
+                                      tensile_reference_kernel, ax, az, drho, kernel, normal_x,
+                                      normal_z, slip, continuity_mirror):
+    """Accelerations ax, az [m/s^2] and density rates drho [kg/m3/s] of the fluid particles:
+
+    du_i/dt = sum_j m_j [-(P_i/rho_i^2 + P_j/rho_j^2 + tensile) grad_i W
+              + (eta_i + eta_j) / (rho_i rho_j) F_ij r^2 / (r^2 + 0.01 h^2) (u_i - u_j)]
+              + wall repulsion + g;
+    drho_i/dt = sum_j m_j (u_i - u_j) . grad_i W (a no-slip wall's velocity mirrored when
+              continuity_mirror) + 2 delta h c sum_fluid (m_j / rho_j)
+              (rho_i - rho_j - rho0 g . (x_i - x_j) / c^2) F_ij.
+
+    inv_rho, pressure_term: reciprocal_densities of the same state. The other arguments
+    are interactions.momentum_and_continuity's.
+    """
+    diffusion = 2.0 * density_diffusion * h * c
+    hydro_x = rho0 * gx / (c * c)
+    hydro_z = rho0 * gz / (c * c)
+    softening = 0.01 * h * h
+    repulsion_sq = repulsion_radius * repulsion_radius
+    for a in numba.prange(fluid_idx.shape[0]):
+        i = fluid_idx[a]
+        xi = x[i]
+        zi = z[i]
+        ui = u[i]
+        wi = w[i]
+        rhoi = rho[i]
+        inv_rho_i = inv_rho[i]
+        eta_i = viscosity[i]
+        pi_term = pressure_term[i]
+        stress_i = -tensile_correction * pi_term if pi_term < 0.0 else 0.0
+        acc_x = 0.0
+        acc_z = 0.0
+        rate = 0.0
+        for q in range(nbr_start[i], nbr_start[i + 1]):
+            f = pair_factor[q]
+            if f == 0.0:
+                continue
+            j = nbr[q]
+            dx = minimum_image(xi - x[j], period)
+            dz = zi - z[j]
+            r2 = dx * dx + dz * dz
+            gradx = f * dx
+            gradz = f * dz
+            mj = mass[j]
+            pj_term = pressure_term[j]
+            pij = pi_term + pj_term
+            stress_ij = stress_i - tensile_correction * pj_term if pj_term < 0.0 else stress_i
+            if stress_ij > 0.0:
+                ratio = kernel_w(math.sqrt(r2), h, kernel) / tensile_reference_kernel
+                ratio2 = ratio * ratio
+                pij += stress_ij * ratio2 * ratio2
+            du = ui - u[j]
+            dw = wi - w[j]
+            lap = (eta_i + viscosity[j]) * inv_rho_i * inv_rho[j] * f * r2 / (r2 + softening)
+            acc_x += mj * (lap * du - pij * gradx)
+            acc_z += mj * (lap * dw - pij * gradz)
+            if kind[j] == FLUID:
+                rate += mj * (du * gradx + dw * gradz)
+                rate += diffusion * mj * inv_rho[j] * f * (
+                    rhoi - rho[j] - (hydro_x * dx + hydro_z * dz))
+                continue
+            if continuity_mirror and slip[j] == NO_SLIP:
+                # the free-slip mirror of the wall particle's velocity (u~ = -u_k)
+                un = -(u[j] * normal_x[j] + w[j] * normal_z[j])
+                du = ui + u[j] + 2.0 * un * normal_x[j]
+                dw = wi + w[j] + 2.0 * un * normal_z[j]
+            rate += mj * (du * gradx + dw * gradz)
+            if r2 < repulsion_sq:
+                q2 = repulsion_sq / r2
+                q4 = q2 * q2
+                push = repulsion_strength * (q4 * q4 * q4 - q4) / r2
+                acc_x += push * dx
+                acc_z += push * dz
+        ax[i] = acc_x + gx
+        az[i] = acc_z + gz
+        drho[i] = rate
