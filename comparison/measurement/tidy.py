@@ -21,6 +21,7 @@ from comparison.formulas import (
     earth_pressure_coefficient,
     granular_dead_zone_length,
 )
+from comparison.formulas.granular import h_stop_pouliquen
 from comparison.formulas.pressures import (
     BAGNOLD_BETA,
     gravity_pressure,
@@ -135,6 +136,23 @@ def _finite(value):
         and math.isfinite(value)
 
 
+def _thickness_over_h_stop(material, slope, thickness):
+    """The calibrated stopping thickness h_stop(theta) [m] of a grain material (Pouliquen's
+    law, material.h_stop_*; NaN without one) and the flow's thickness over it (inf above
+    theta_2, where every layer flows): how far from stopping the flow is."""
+    angles = (material.h_stop_angle_1_deg, material.h_stop_angle_2_deg,
+              material.h_stop_length_diameters)
+    if any(a is None for a in angles):
+        return {"h_stop_m": float("nan"), "flow_thickness_over_h_stop": float("nan")}
+    h_stop = float(h_stop_pouliquen(slope, math.tan(math.radians(angles[0])),
+                                    math.tan(math.radians(angles[1])), angles[2],
+                                    material.mean_diameter))
+    ratio = float("nan")
+    if _finite(thickness) and thickness > 0:
+        ratio = thickness / h_stop if h_stop > 0 else float("inf")
+    return {"h_stop_m": h_stop, "flow_thickness_over_h_stop": ratio}
+
+
 def comparison_quantities(summary, case):
     """Reference pressures P_kin, P_g [Pa] (physics.md section 6, with the 1/2 of the
     erratum), the ratios of P_max, P_peak and P_plateau to them, the dead-zone model
@@ -168,6 +186,7 @@ def comparison_quantities(summary, case):
         bed_friction, bed_yield = math.tan(math.radians(theta_min)), 0.0
         out["friction_source"] = source
         out["friction_angle_min_deg"] = theta_min
+        out.update(_thickness_over_h_stop(material, slope, h))
         if _finite(obstacle) and scene.slope_deg > theta_min:
             out["granular_dead_zone_length_m"] = float(
                 granular_dead_zone_length(obstacle, slope, theta_min))

@@ -69,3 +69,28 @@ def test_no_flow_gives_nan_pressures_not_an_error():
     q = comparison_quantities({"flow_thickness_m": float("nan"),
                                "depth_averaged_velocity_m_s": float("nan")}, case)
     assert math.isnan(q["p_kin_pa"]) and math.isnan(q["p_g_pa"])
+
+
+def test_grain_rows_carry_the_calibrated_h_stop_and_the_thickness_over_it():
+    """h_stop(theta) = L d (tan th2 - tan th) / (tan th - tan th1), by hand at 18.5 deg of
+    the 2D calibration; above theta_2 every layer flows (h_stop 0, the ratio inf); a
+    material without the law gives NaN."""
+    import dataclasses
+
+    case = load_case("grain_avalanche_2d").with_scene(slope_deg=18.5)
+    m = case.material
+    t1, t2 = (math.tan(math.radians(a)) for a in (m.h_stop_angle_1_deg, m.h_stop_angle_2_deg))
+    t = math.tan(math.radians(18.5))
+    expected = m.h_stop_length_diameters * m.mean_diameter * (t2 - t) / (t - t1)
+    summary = {"flow_thickness_m": 0.0098, "depth_averaged_velocity_m_s": 0.3,
+               "obstacle_height_m": 0.0114}
+    out = comparison_quantities(summary, case)
+    assert out["h_stop_m"] == pytest.approx(expected, rel=1e-12)
+    assert out["flow_thickness_over_h_stop"] == pytest.approx(0.0098 / expected, rel=1e-12)
+    steep = comparison_quantities(summary, case.with_scene(slope_deg=m.h_stop_angle_2_deg + 1))
+    assert steep["h_stop_m"] == 0.0 and steep["flow_thickness_over_h_stop"] == math.inf
+    bare = case.replace(material=dataclasses.replace(
+        m, h_stop_angle_1_deg=None, h_stop_angle_2_deg=None, h_stop_length_diameters=None,
+        h_stop_angle_1_sigma_deg=None, h_stop_angle_2_sigma_deg=None,
+        h_stop_length_sigma_diameters=None))
+    assert math.isnan(comparison_quantities(summary, bare)["flow_thickness_over_h_stop"])
