@@ -332,6 +332,9 @@ def cmd_campaign(args):
               f"{cost['wall_s'] / 3600:.2f} h ({cost['rates']['source']} rates: SPH "
               f"{cost['rates']['sph']:.3g} particle-steps/s, DEM {cost['rates']['dem']:.3g} "
               f"atom-steps/s per case)")
+        for solver, scale in cost["cost_ratios"].items():
+            print(f"{solver.upper()} pending cases scaled by x{scale['ratio']:.2f}, the median "
+                  f"measured/estimated pair time of {scale['cases']} finished case(s)")
         return 0
     if args.resummarize:
         from comparison.runs.campaign import resummarize

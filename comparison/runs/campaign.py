@@ -209,16 +209,45 @@ def measured_rates(campaign, out, threads):
     return rates
 
 
+def measured_cost_ratios(campaign, out, rates):
+    """Per solver ("sph", "dem"): the median, over this campaign's finished cases, of the
+    pair's measured wall time [s] (its runs' records) over estimate_case's seconds at
+    `rates`, and how many cases it is of. estimate_case counts every run to its end time;
+    the pairs stop earlier (the plateau and thickness rules, the restarted obstacle run),
+    by a factor that varies from case to case (0.22 to 0.45 on the quick campaign's mud),
+    so a finished case of the same solver is the best guide to the pending ones."""
+    ratios = {"sph": [], "dem": []}
+    for entry in campaign.cases:
+        if case_state(out, entry) != "finished":
+            continue
+        walls = []
+        for run in ("undisturbed", "obstacle"):
+            try:
+                walls.append(read_run_record(case_folder(out, entry.case_id) / run).wall_time_s)
+            except RunRecordError:
+                continue
+        expected = estimate_case(entry, rates)[2]
+        measured = sum(w for w in walls if w and math.isfinite(w))
+        if walls and measured > 0 and expected > 0:
+            ratios[entry.case.solver].append(measured / expected)
+    return {solver: {"ratio": sorted(values)[len(values) // 2], "cases": len(values)}
+            for solver, values in ratios.items() if values}
+
+
 def estimate(campaign, out, workers=None, threads=None):
     """Expected cost of the campaign's pending cases: a list of per-case dicts and the
-    total (serial sum, and wall time on `workers` parallel workers)."""
+    total (serial sum, and wall time on `workers` parallel workers). A pending case's
+    seconds are scaled by measured_cost_ratios of its solver where this campaign has
+    finished cases of it."""
     workers = workers or campaign.workers
     threads = threads or campaign.threads_per_case
     rates = measured_rates(campaign, out, threads)
+    scaling = measured_cost_ratios(campaign, out, rates)
     rows = []
     for entry in campaign.cases:
         particles, steps, seconds = estimate_case(entry, rates)
         state = case_state(out, entry)
+        seconds *= scaling.get(entry.case.solver, {}).get("ratio", 1.0)
         rows.append({"case_id": entry.case_id, "state": state, "particles": particles,
                      "steps": steps, "seconds": seconds if state != "finished" else 0.0})
     pending = sorted((r["seconds"] for r in rows if r["state"] != "finished"), reverse=True)
@@ -227,7 +256,7 @@ def estimate(campaign, out, workers=None, threads=None):
         lanes[lanes.index(min(lanes))] += seconds
     return {"cases": rows, "pending": len(pending), "serial_s": sum(pending),
             "wall_s": max(lanes), "workers": workers, "threads_per_case": threads,
-            "rates": rates}
+            "rates": rates, "cost_ratios": scaling}
 
 
 def _client(workers, threads, scheduler_address):

@@ -178,3 +178,43 @@ def test_a_key_added_with_its_old_default_does_not_change_a_finished_case(tmp_pa
     assert not _same_definition(text.replace("# obstacle_height_m = 0.02",
                                              "# obstacle_height_m = 0.03"), entry)
     assert not _same_definition("not toml = [", entry)
+
+
+def test_estimate_scales_pending_cases_by_the_finished_ones_measured_cost(tmp_path):
+    """A finished mud pair that took 0.3 x its full-run estimate scales the pending mud
+    cases by 0.3; the grain cases, with none finished, keep their estimate."""
+    import json
+
+    from cases.campaign import load_campaign
+    from cases.results import atomic_write_json
+    from cases.run_record import RunRecord, write_run_record
+    from comparison.runs.campaign import (_definition, case_folder, estimate_case,
+                                          measured_rates)
+
+    campaign = load_campaign("quick")
+    done = next(e for e in campaign.cases if e.case_id == "mud_9deg")
+    folder = case_folder(tmp_path, done.case_id)
+    folder.mkdir(parents=True)
+    (folder / "campaign_case.toml").write_text(_definition(done))
+    atomic_write_json(folder / "summary.json", {"schema_version": 1})
+    rates = measured_rates(campaign, tmp_path, 1)  # nominal: no run record yet
+    expected = estimate_case(done, rates)[2]
+    for run, share in (("undisturbed", 0.1), ("obstacle", 0.2)):
+        write_run_record(folder / run, RunRecord(
+            solver="sph", status="finished", reason="plateau", particle_spacing_m=0.005,
+            sensor_thicknesses_m=(0.02,), simulated_time_s=1.0, steps=1000,
+            wall_time_s=share * expected, particle_steps=int(rates["sph"] * share * expected),
+            particle_steps_per_s=rates["sph"], particles=1400))
+    cost = estimate(campaign, tmp_path, workers=1, threads=1)
+    assert cost["cost_ratios"]["sph"] == {"ratio": pytest.approx(0.3), "cases": 1}
+    assert "dem" not in cost["cost_ratios"]
+    rows = {r["case_id"]: r for r in cost["cases"]}
+    rates = measured_rates(campaign, tmp_path, 1)
+    for entry in campaign.cases:
+        if entry is done:
+            assert rows[entry.case_id]["seconds"] == 0.0
+            continue
+        scale = 0.3 if entry.case.solver == "sph" else 1.0
+        assert rows[entry.case_id]["seconds"] == pytest.approx(
+            scale * estimate_case(entry, rates)[2], rel=1e-9)
+    assert json.dumps(cost["cost_ratios"])  # written as the CLI prints it
