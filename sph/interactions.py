@@ -363,6 +363,29 @@ def extrapolate_boundary_stress(x, z, kind, nbr_start, nbr, boundary_idx, h, per
         tau_xz[k] = sxz / sw
 
 
+@numba.njit(cache=True, inline="always")
+def tensile_pressure_term(pij, stress_ij, r2, h, kernel, tensile_reference_kernel):
+    """The pair's pressure term P_i/rho_i^2 + P_j/rho_j^2 = pij with Monaghan's artificial
+    stress (R_i + R_j) (W(r) / W(delta))^4 added where stress_ij = R_i + R_j > 0 [m^5/(kg s^2)]."""
+    if stress_ij > 0.0:
+        ratio = kernel_w(math.sqrt(r2), h, kernel) / tensile_reference_kernel
+        ratio2 = ratio * ratio
+        pij += stress_ij * ratio2 * ratio2
+    return pij
+
+
+@numba.njit(cache=True, inline="always")
+def wall_repulsion(dx, dz, r2, repulsion_radius, repulsion_strength):
+    """Monaghan (1994)'s last-resort push [m/s^2] (x and z) of a fluid particle closer
+    than repulsion_radius to a wall particle: D [(r0/r)^12 - (r0/r)^4] (dx, dz) / r^2."""
+    if r2 < repulsion_radius * repulsion_radius:
+        q2 = repulsion_radius * repulsion_radius / r2
+        q4 = q2 * q2
+        push = repulsion_strength * (q4 * q4 * q4 - q4) / r2
+        return push * dx, push * dz
+    return 0.0, 0.0
+
+
 @numba.njit(cache=True, parallel=True)
 def momentum_and_continuity(x, z, u, w, rho, p, mass, kind, nbr_start, nbr, fluid_idx, h,
                             period, rho0, c, gx, gz, density_diffusion, artificial_viscosity,
@@ -465,11 +488,8 @@ def momentum_and_continuity(x, z, u, w, rho, p, mass, kind, nbr_start, nbr, flui
             pj_term = p[j] * inv_rho2_j
             pij = pi_term + pj_term
             stress_ij = stress_i - tensile_correction * pj_term if pj_term < 0.0 else stress_i
-            if stress_ij > 0.0:
-                ratio = kernel_w(math.sqrt(dx * dx + dz * dz), h, kernel) \
-                    / tensile_reference_kernel
-                ratio2 = ratio * ratio
-                pij += stress_ij * ratio2 * ratio2
+            pij = tensile_pressure_term(pij, stress_ij, dx * dx + dz * dz, h, kernel,
+                                        tensile_reference_kernel)
             sxx = txx_i + tau_xx[j] * inv_rho2_j
             szz = tzz_i + tau_zz[j] * inv_rho2_j
             sxz = txz_i + tau_xz[j] * inv_rho2_j
@@ -515,13 +535,10 @@ def momentum_and_continuity(x, z, u, w, rho, p, mass, kind, nbr_start, nbr, flui
             else:
                 rate += mj * (du * gradx + dw * gradz)
             if repulsion_radius > 0.0 and kind[j] != FLUID:
-                r2 = dx * dx + dz * dz
-                if r2 < repulsion_radius * repulsion_radius:
-                    q2 = repulsion_radius * repulsion_radius / r2
-                    q4 = q2 * q2
-                    push = repulsion_strength * (q4 * q4 * q4 - q4) / r2
-                    acc_x += push * dx
-                    acc_z += push * dz
+                push_x, push_z = wall_repulsion(dx, dz, dx * dx + dz * dz, repulsion_radius,
+                                                repulsion_strength)
+                acc_x += push_x
+                acc_z += push_z
             if diffusion > 0.0 and kind[j] == FLUID:
                 if diffusion_form == DIFFUSION_RENORMALISED:
                     linear = 0.5 * ((grad_rho_x[i] + grad_rho_x[j]) * dx

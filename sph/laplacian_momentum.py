@@ -10,12 +10,9 @@ case sets them), with 1/rho and P/rho^2 taken once per particle instead of once 
 pair. The equations are interactions.momentum_and_continuity's (physics.md section 3);
 the sums agree with it to round-off (tests/sph/test_laplacian_momentum.py).
 """
-import math
-
 import numba
 
-from .interactions import FLUID, NO_SLIP
-from .kernel import kernel_w
+from .interactions import FLUID, NO_SLIP, tensile_pressure_term, wall_repulsion
 from .neighbours import minimum_image
 
 
@@ -52,7 +49,6 @@ def laplacian_momentum_and_continuity(x, z, u, w, rho, inv_rho, pressure_term, m
     hydro_x = rho0 * gx / (c * c)
     hydro_z = rho0 * gz / (c * c)
     softening = 0.01 * h * h
-    repulsion_sq = repulsion_radius * repulsion_radius
     for a in numba.prange(fluid_idx.shape[0]):
         i = fluid_idx[a]
         xi = x[i]
@@ -81,10 +77,7 @@ def laplacian_momentum_and_continuity(x, z, u, w, rho, inv_rho, pressure_term, m
             pj_term = pressure_term[j]
             pij = pi_term + pj_term
             stress_ij = stress_i - tensile_correction * pj_term if pj_term < 0.0 else stress_i
-            if stress_ij > 0.0:
-                ratio = kernel_w(math.sqrt(r2), h, kernel) / tensile_reference_kernel
-                ratio2 = ratio * ratio
-                pij += stress_ij * ratio2 * ratio2
+            pij = tensile_pressure_term(pij, stress_ij, r2, h, kernel, tensile_reference_kernel)
             du = ui - u[j]
             dw = wi - w[j]
             lap = (eta_i + viscosity[j]) * inv_rho_i * inv_rho[j] * f * r2 / (r2 + softening)
@@ -101,12 +94,9 @@ def laplacian_momentum_and_continuity(x, z, u, w, rho, inv_rho, pressure_term, m
                 du = ui + u[j] + 2.0 * un * normal_x[j]
                 dw = wi + w[j] + 2.0 * un * normal_z[j]
             rate += mj * (du * gradx + dw * gradz)
-            if r2 < repulsion_sq:
-                q2 = repulsion_sq / r2
-                q4 = q2 * q2
-                push = repulsion_strength * (q4 * q4 * q4 - q4) / r2
-                acc_x += push * dx
-                acc_z += push * dz
+            push_x, push_z = wall_repulsion(dx, dz, r2, repulsion_radius, repulsion_strength)
+            acc_x += push_x
+            acc_z += push_z
         ax[i] = acc_x + gx
         az[i] = acc_z + gz
         drho[i] = rate

@@ -175,6 +175,13 @@ def dimension_result(cases, rows, differed):
     return result
 
 
+def _mean_cell(stats):
+    """'mean +- standard error' in a 22-character cell ('-' without statistics)."""
+    if not stats:
+        return f"{'-':>22s}"
+    return f"{stats['mean']:>11.4g} +- {stats['sem']:<8.2g}"
+
+
 def dimension_table(result):
     """The result as a short text table: mean +- standard error per dimension, the
     difference and how many standard errors apart."""
@@ -184,10 +191,7 @@ def dimension_table(result):
              f"{dims['3d']['slope_deg']:>22.2f}",
              f"{'seeds':14s} {len(dims['2d']['seeds']):>22d} {len(dims['3d']['seeds']):>22d}"]
 
-    def cell(stats):
-        if not stats:
-            return f"{'-':>22s}"
-        return f"{stats['mean']:>11.4g} +- {stats['sem']:<8.2g}"
+    cell = _mean_cell
 
     for key, label in DIMENSION_QUANTITIES:
         d = result["difference_2d_minus_3d"][key]
@@ -211,18 +215,25 @@ def summarize_dimension(out, offset_deg=DEFAULT_OFFSET_DEG, progress=print):
     return result
 
 
-def check_dimension(out, seeds=3, offset_deg=DEFAULT_OFFSET_DEG, progress=print,
-                    summarize_only=False):
-    """Run the dimension check into out (out/2d, out/3d: seed ensembles of pairs);
-    writes out/dimension.json after each round of seeds (a stopped check keeps its
-    figures) and returns its content. summarize_only: run nothing, derive it from the
-    finished pairs."""
+def _check_folder(out, seeds, offset_deg):
+    """The check's folder (made), after refusing fewer than 2 seeds or a non-finite
+    offset [deg]."""
     if seeds < 2:
         raise ValueError(f"--seeds = {seeds!r}: allowed: >= 2 (a standard error needs two)")
     if not math.isfinite(offset_deg):
         raise ValueError(f"--offset = {offset_deg!r}: allowed: a finite angle [deg]")
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
+    return out
+
+
+def check_dimension(out, seeds=3, offset_deg=DEFAULT_OFFSET_DEG, progress=print,
+                    summarize_only=False):
+    """Run the dimension check into out (out/2d, out/3d: seed ensembles of pairs);
+    writes out/dimension.json after each round of seeds (a stopped check keeps its
+    figures) and returns its content. summarize_only: run nothing, derive it from the
+    finished pairs."""
+    out = _check_folder(out, seeds, offset_deg)
     if not summarize_only:
         cases, _ = dimension_cases(offset_deg)
         run_dimension_ensembles(cases, out, seeds, progress=progress,
@@ -335,10 +346,7 @@ def restart_table(result):
              f"{'n sigma':>8s}",
              f"{'seeds paired':16s} {result['seeds_paired']:>22d}"]
 
-    def cell(stats):
-        if not stats:
-            return f"{'-':>22s}"
-        return f"{stats['mean']:>11.4g} +- {stats['sem']:<8.2g}"
+    cell = _mean_cell
 
     for key, label in RESTART_QUANTITIES:
         d = result["restart_minus_from_t0"][key].get("paired")
@@ -357,12 +365,7 @@ def check_grain_restart(out, seeds=3, offset_deg=DEFAULT_OFFSET_DEG, progress=pr
     """Run the restart check into out (out/restart, out/from_t0: seed ensembles of pairs);
     writes out/grain_restart.json after each seed (a stopped check keeps its figures) and
     returns its content. summarize_only: run nothing, derive it from the finished pairs."""
-    if seeds < 2:
-        raise ValueError(f"--seeds = {seeds!r}: allowed: >= 2 (a standard error needs two)")
-    if not math.isfinite(offset_deg):
-        raise ValueError(f"--offset = {offset_deg!r}: allowed: a finite angle [deg]")
-    out = Path(out)
-    out.mkdir(parents=True, exist_ok=True)
+    out = _check_folder(out, seeds, offset_deg)
     case = dimension_cases(offset_deg)[0]["2d"]
     if not summarize_only:
         run_restart_pairs(case, out, seeds, progress=progress,
