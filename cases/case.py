@@ -173,3 +173,17 @@ def load_case(path_or_name):
 def _plain_name(text):
     text = str(text)
     return 0 < len(text) <= 200 and "/" not in text and "\\" not in text and ".." not in text
+
+
+def same_run_inputs(case_a, case_b):
+    """Whether two cases give the same run: equal but for the fields a solver never reads
+    (a grain material's calibration, material.calibration_fields, which only the
+    comparison layer uses). A finished grain run stays valid when a calibration is
+    updated; its summary is then derived with the new one."""
+    if case_a == case_b:
+        return True
+    fields = getattr(case_a.material, "calibration_fields", ())
+    if not fields or type(case_a.material) is not type(case_b.material):
+        return False
+    neutral = {f: getattr(case_a.material, f) for f in fields}
+    return case_a == case_b.replace(material=dataclasses.replace(case_b.material, **neutral))

@@ -80,6 +80,14 @@ class GrainMaterial:
                                                            "grain diameters", low=0.0, high=1e6,
                                                            optional=True)
     kind = "grain"
+    # the fields `flume calibrate` writes: what the comparison layer reads of the material
+    # (mu(I), h_stop), never an input of the DEM run
+    calibration_fields = ("friction_angle_min_deg", "friction_angle_max_deg",
+                          "inertial_number_ref", "friction_angle_min_sigma_deg",
+                          "friction_angle_max_sigma_deg", "inertial_number_ref_sigma",
+                          "h_stop_angle_1_deg", "h_stop_angle_1_sigma_deg", "h_stop_angle_2_deg",
+                          "h_stop_angle_2_sigma_deg", "h_stop_length_diameters",
+                          "h_stop_length_sigma_diameters")
 
     def __post_init__(self):
         check_dataclass(self, "material")

@@ -24,6 +24,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from cases import CaseError, loads_case
+from cases.case import same_run_inputs
 from cases.results import atomic_write_json, atomic_write_text
 from cases.run_record import RunRecordError, read_run_record
 from comparison.measurement.tidy import campaign_table, case_row
@@ -78,13 +79,29 @@ def _same_definition(stored, entry):
         return False
 
 
+def _same_runs(stored, entry):
+    """Whether a stored definition differs from this entry's only in fields no solver
+    reads (a grain material's calibration: cases.case.same_run_inputs)."""
+    lines = stored.splitlines()
+    comments = [line for line in lines if line.startswith("#")]
+    wanted = [line for line in _definition(entry).splitlines() if line.startswith("#")]
+    if comments != wanted:
+        return False
+    try:
+        return same_run_inputs(entry.case, loads_case(stored))
+    except CaseError:
+        return False
+
+
 def case_state(out, entry):
     """'finished', 'failed', 'changed' (the folder holds a run of a different definition
-    of this case id: the campaign file was edited) or 'pending'."""
+    of this case id: the campaign file was edited), 'recalibrated' (the same runs, but
+    the grain calibration changed: the runs are kept and the summary derived again), or
+    'pending'."""
     folder = case_folder(out, entry.case_id)
     definition = folder / "campaign_case.toml"
     if definition.exists() and not _same_definition(definition.read_text(), entry):
-        return "changed"
+        return "recalibrated" if _same_runs(definition.read_text(), entry) else "changed"
     if (folder / "summary.json").exists():
         return "finished"
     if (folder / "failure.json").exists():
@@ -248,8 +265,10 @@ def estimate(campaign, out, workers=None, threads=None):
         particles, steps, seconds = estimate_case(entry, rates)
         state = case_state(out, entry)
         seconds *= scaling.get(entry.case.solver, {}).get("ratio", 1.0)
+        # a recalibrated case only has its summary derived again
         rows.append({"case_id": entry.case_id, "state": state, "particles": particles,
-                     "steps": steps, "seconds": seconds if state != "finished" else 0.0})
+                     "steps": steps,
+                     "seconds": 0.0 if state in ("finished", "recalibrated") else seconds})
     pending = sorted((r["seconds"] for r in rows if r["state"] != "finished"), reverse=True)
     lanes = [0.0] * max(1, workers)
     for seconds in pending:  # longest first onto the least-loaded worker

@@ -45,6 +45,7 @@ import numpy as np
 
 
 from cases import load_case
+from cases.case import same_run_inputs
 from cases.campaign import case_with_overrides, group_overrides
 from cases.results import atomic_write_json
 from comparison.formulas.ensemble_difference import ensemble_difference
@@ -125,7 +126,7 @@ def dimension_rows(case, folder, progress=print):
         if not (seed_folder / "summary.json").exists():
             continue
         ran = load_case(seed_folder / "undisturbed" / "case.toml")
-        if ran.dem is None or with_seed(case, ran.dem.seed) != ran:
+        if ran.dem is None or not same_run_inputs(with_seed(case, ran.dem.seed), ran):
             progress(f"{seed_folder}: a pair of another definition; left out")
             continue
         rows.append(case_row(seed_folder, {"case_id": seed_folder.name, "group": case.name,
@@ -287,8 +288,13 @@ def _obstacle_cost(seed_folder):
         record = json.loads((Path(seed_folder) / "obstacle" / "run.json").read_text())
     except (OSError, ValueError):
         return float("nan"), float("nan")
-    return (float(record.get("wall_time_s", float("nan"))),
-            float(record.get("particle_steps", float("nan"))))
+    wall = record.get("wall_time_s")
+    wall = float(wall) if wall is not None else float("nan")
+    steps = record.get("particle_steps")
+    if steps is None:  # the grain runs record their rate: atom-steps = rate x wall time
+        rate = record.get("particle_steps_per_s")
+        steps = float(rate) * wall if rate is not None else float("nan")
+    return wall, float(steps)
 
 
 def restart_result(case, out, progress=print):

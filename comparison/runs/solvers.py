@@ -9,7 +9,10 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Protocol
 
+from cases import CaseError, loads_case
+from cases.case import same_run_inputs
 from cases.flume_sensors import DEFAULT_SENSOR_THICKNESS_SPACINGS
+from cases.results import atomic_write_text
 from cases.run_record import RunRecordError, read_run_record
 from dem_bridge import flume as grain_flume
 from dem_bridge.flume import run_grain_flume
@@ -55,15 +58,28 @@ class Solver(Protocol):
 
 
 def finished_run(case, out_dir):
-    """True when out_dir already holds a finished run of exactly this case (a campaign
-    or a resumed pair then skips it)."""
+    """True when out_dir already holds a finished run of this case (a campaign or a
+    resumed pair then skips it): of exactly this case, or of one that differs only in
+    fields no solver reads (a grain material's calibration, cases.case.same_run_inputs),
+    whose case.toml is then rewritten to this case, so that the summary derived from the
+    folder takes the new calibration."""
     out = Path(out_dir)
     try:
         record = read_run_record(out)
         as_run = (out / "case.toml").read_text()
     except (OSError, RunRecordError):
         return False
-    return record.finished and as_run == case.to_toml()
+    if not record.finished:
+        return False
+    if as_run == case.to_toml():
+        return True
+    try:
+        same = same_run_inputs(case, loads_case(as_run))
+    except CaseError:
+        return False
+    if same:
+        atomic_write_text(out / "case.toml", case.to_toml())
+    return same
 
 
 # a pair or campaign run of the mud goes back to its last checkpoint at half the time step

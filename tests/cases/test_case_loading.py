@@ -303,3 +303,20 @@ def test_grains_are_2d_unless_the_case_asks_for_the_slab():
     assert loads_case(plane.to_toml()) == plane  # written out with its dimension
     assert "dimension = 2" in plane.to_toml()
     assert load_case("grain_avalanche_2d").dem.dimension == 2
+
+
+def test_a_calibration_update_leaves_a_grain_run_the_same_run():
+    import dataclasses
+
+    from cases.case import same_run_inputs
+
+    case = load_case("grain_avalanche_2d")
+    recalibrated = case.replace(material=dataclasses.replace(
+        case.material, h_stop_angle_1_deg=10.0, friction_angle_min_deg=15.0))
+    assert recalibrated != case and same_run_inputs(case, recalibrated)
+    stiffer = case.replace(material=dataclasses.replace(case.material, normal_stiffness=2e4))
+    assert not same_run_inputs(case, stiffer)
+    assert not same_run_inputs(case, case.with_scene(slope_deg=20.0))
+    mud = load_case("mud_flume")
+    assert same_run_inputs(mud, mud) and not same_run_inputs(mud, mud.with_sph(
+        particle_spacing=0.004))

@@ -218,3 +218,55 @@ def test_estimate_scales_pending_cases_by_the_finished_ones_measured_cost(tmp_pa
         assert rows[entry.case_id]["seconds"] == pytest.approx(
             scale * estimate_case(entry, rates)[2], rel=1e-9)
     assert json.dumps(cost["cost_ratios"])  # written as the CLI prints it
+
+
+def test_a_finished_grain_run_survives_a_calibration_update(tmp_path):
+    """finished_run: a run of the same case but for its calibration is finished, and its
+    case.toml takes the new calibration (the summary then reads it); another contact law
+    is not."""
+    import dataclasses
+
+    from cases import load_case
+    from cases.run_record import RunRecord, write_run_record
+    from comparison.runs.solvers import finished_run
+
+    old = load_case("grain_avalanche_2d")
+    write_run_record(tmp_path, RunRecord(
+        solver="dem", status="finished", reason="reached end_time", particle_spacing_m=0.001,
+        sensor_thicknesses_m=(0.001,), simulated_time_s=1.5, steps=10, wall_time_s=1.0,
+        particle_steps=None, particle_steps_per_s=1.0, particles=10))
+    (tmp_path / "case.toml").write_text(old.to_toml())
+    new = old.replace(material=dataclasses.replace(old.material, h_stop_angle_1_deg=12.0))
+    assert finished_run(new, tmp_path)
+    assert (tmp_path / "case.toml").read_text() == new.to_toml()
+    softer = new.replace(material=dataclasses.replace(new.material, normal_stiffness=3e3))
+    assert not finished_run(softer, tmp_path)
+    assert (tmp_path / "case.toml").read_text() == new.to_toml()
+
+
+def test_a_grain_case_whose_calibration_changed_is_recalibrated_not_changed(tmp_path):
+    """The campaign keeps a finished grain case whose case file got a new calibration
+    ('recalibrated': its runs stay, its summary is derived again, no cost in the
+    estimate); a change of what LIGGGHTS reads is 'changed'."""
+    import dataclasses
+
+    from cases.campaign import load_campaign
+    from cases.results import atomic_write_json
+    from comparison.runs.campaign import _definition, case_folder, case_state
+
+    campaign = load_campaign("quick")
+    entry = next(e for e in campaign.cases if e.case.solver == "dem")
+    folder = case_folder(tmp_path, entry.case_id)
+    folder.mkdir(parents=True)
+    atomic_write_json(folder / "summary.json", {"schema_version": 1})
+    material = entry.case.material
+    old = dataclasses.replace(entry, case=entry.case.replace(material=dataclasses.replace(
+        material, h_stop_angle_1_deg=9.664, h_stop_length_diameters=21.52)))
+    (folder / "campaign_case.toml").write_text(_definition(old))
+    assert case_state(tmp_path, entry) == "recalibrated"
+    rows = {r["case_id"]: r for r in estimate(campaign, tmp_path, workers=1)["cases"]}
+    assert rows[entry.case_id]["seconds"] == 0.0
+    stiffer = dataclasses.replace(entry, case=entry.case.replace(material=dataclasses.replace(
+        material, normal_stiffness=2e4)))
+    (folder / "campaign_case.toml").write_text(_definition(stiffer))
+    assert case_state(tmp_path, entry) == "changed"

@@ -155,7 +155,7 @@ def test_restart_check_pairs_the_seeds_and_counts_the_saving(tmp_path):
                 solver="dem", status="finished", reason="reached end_time",
                 particle_spacing_m=0.001, sensor_thicknesses_m=(0.001,),
                 simulated_time_s=0.45, steps=1000, wall_time_s=cost[variant][0],
-                particle_steps=int(cost[variant][1]),
+                particle_steps=None if variant == "restart" else int(cost[variant][1]),
                 particle_steps_per_s=cost[variant][1] / cost[variant][0], particles=2000))
             (folder / "summary.json").write_text(json.dumps(
                 {"schema_version": SUMMARY_SCHEMA_VERSION, "material": "grain",
