@@ -521,6 +521,14 @@ def flow_deck(case, files, ranks=1, front_state=None, from_state=None):
     lines = header(title, "f f f", f"{int(ranks)} 1 1")
     lines.append(f"read_restart {files.restart if from_state is None else from_state}")
     lines += contact_lines(case)
+    walls = plane_walls_2d(case, closed_gate=False)
+    if from_state is not None:
+        # A saved flow state holds the walls' tangential contact history (per-atom, under
+        # these fix IDs; its group mobile too): defined before the run of 0 steps, the
+        # fixes take it back, defined after it, LIGGGHTS drops it without a word, and the
+        # grains against the reservoir wall and the floor lose their tangential springs
+        # at the restart (the restarted obstacle runs read P_max 10 % higher).
+        lines += walls
     lines += [
         "# A run of 0 steps consumes the restart's per-atom data (contact history);",
         "# change_box is refused before that.",
@@ -536,7 +544,8 @@ def flow_deck(case, files, ranks=1, front_state=None, from_state=None):
         f"fix gravity mobile gravity {number(GRAVITY)} vector {number(math.sin(slope))} 0 "
         f"{number(-math.cos(slope))}",
     ]
-    lines += plane_walls_2d(case, closed_gate=False)
+    if from_state is None:
+        lines += walls
     lines += integration_lines(schedule.sample_steps, files.grains_file)
     if obstacle is not None:
         lines += obstacle_force_lines(case, obstacle, schedule.sample_steps, files.force_file)

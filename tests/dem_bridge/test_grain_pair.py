@@ -82,6 +82,12 @@ def test_tiny_2d_pair_starts_the_obstacle_run_from_the_saved_state(make_tiny_pla
     record = json.loads((obstacle / "run.json").read_text())
     assert record["started_from"]["time_s"] == pytest.approx(facts["time_s"])
     assert summary["started_from_s"] == pytest.approx(facts["time_s"])
+    # every contact history of the state is taken back: the grain pairs' and the
+    # primitive walls' (defined before the run of 0 steps; LIGGGHTS drops a fix's per-atom
+    # restart data without a word when the fix comes after it)
+    log = (obstacle / "liggghts" / "log.liggghts").read_text()
+    for fix in ("contacthistory", "history_floor", "history_reservoir_wall"):
+        assert f"Resetting per-atom state of Fix {fix} " in log, fix
     # the obstacle run did only the steps after the state
     total = json.loads((undisturbed / "dem_run.json").read_text())["flow_steps"]
     assert record["steps"] == total - facts["step"]
