@@ -238,7 +238,7 @@ def cmd_run(args):
     from comparison.runs.solvers import make_solver
     solver = make_solver(case, threads=args.threads, ranks=args.ranks,
                          allow_coarse=args.allow_coarse, progress=not args.quiet,
-                         resume=args.resume, grain_restart=not args.full_obstacle_run,
+                         resume=args.resume, grain_restart=args.restart_upstream is not None,
                          blow_up_retries=args.blow_up_retries)
     restart_upstream = SOLVER_DEFAULT if args.restart_upstream is None \
         else args.restart_upstream
@@ -523,7 +523,7 @@ def build_parser():
     run.add_argument("--restart-upstream", type=float,
                      help="start the obstacle run from the undisturbed run's state when its "
                      "front was this far [m] upstream of the obstacle (mud: default 0.2; "
-                     "2D grains: default 0.01; 3D grains: from t = 0)")
+                     "2D grains: only when given, e.g. 0.01; 3D grains: from t = 0)")
     run.add_argument("--full-obstacle-run", action="store_true",
                      help="run the obstacle run from t = 0 instead")
     run.add_argument("--no-plateau-stop", action="store_true",

@@ -149,11 +149,10 @@ class GrainSolver:
     ranks: int | None = None
     skip_finished: bool = False
     cache_dir: Path | None = None
-    # On by default: `flume check grain-restart` (the quick campaign's 2D scene at 22.4 deg,
-    # seed-paired against obstacle runs from t = 0 after the same undisturbed run) finds
-    # every quantity within one standard error (README). Its earlier 10 to 20 % higher
-    # P_max came from the restart deck dropping the walls' contact history.
-    restart: bool = True
+    # Off unless asked: on the quick campaign's 25.5 deg grain case (5 seeds each) h, u
+    # and L_DZ agreed with the pairs from t = 0, P_max came out 20 % higher (2.4 standard
+    # errors); a larger ensemble has to settle it first.
+    restart: bool = False
 
     @property
     def capabilities(self):
@@ -185,7 +184,7 @@ class GrainSolver:
 
 def make_solver(case, threads=None, ranks=None, allow_coarse=False, progress=True,
                 resume=False, skip_finished=False, sensor_thickness_spacings=(),
-                grain_restart=True, blow_up_retries=None):
+                grain_restart=False, blow_up_retries=None):
     """The solver of the case's kind (SphSolver or GrainSolver), with these options
     (grain_restart: GrainSolver's restart; blow_up_retries: SphSolver's, None for its
     default)."""

@@ -64,8 +64,7 @@ def test_tiny_2d_pair_starts_the_obstacle_run_from_the_saved_state(make_tiny_pla
 
     case = make_tiny_plane(obstacle_height=None, end_time=0.25)
     case = case.replace(run=dataclasses.replace(case.run, snapshot_interval=0.005))
-    assert GrainSolver().capabilities.restarts_from_state  # the default
-    assert not GrainSolver(restart=False).capabilities.restarts_from_state
+    assert not GrainSolver().capabilities.restarts_from_state  # opt-in
     solver = GrainSolver(cache_dir=tmp_path / "cache", restart=True)
     assert solver.capabilities.restarts_from_state
     summary = run_pair(case, tmp_path, solver)
