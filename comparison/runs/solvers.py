@@ -149,9 +149,11 @@ class GrainSolver:
     ranks: int | None = None
     skip_finished: bool = False
     cache_dir: Path | None = None
-    # Off unless asked: on the quick campaign's 25.5 deg grain case (5 seeds each) h, u
-    # and L_DZ agreed with the pairs from t = 0, P_max came out 20 % higher (2.4 standard
-    # errors); a larger ensemble has to settle it first.
+    # Off unless asked: `flume check grain-restart` (the quick campaign's 2D scene at 22.4
+    # deg, 7 seeds, obstacle runs from t = 0 after the same undisturbed runs) reads P_max
+    # 17 % higher restarted (1.97 standard errors; L_DZ +4 %, 1.45), as 5 seeds at 25.5 deg
+    # did before (+20 %, 2.4), also after the restart deck took the walls' contact history
+    # back; until more seeds settle it the campaigns run the obstacle run from t = 0.
     restart: bool = False
 
     @property
