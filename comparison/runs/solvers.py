@@ -150,10 +150,10 @@ class GrainSolver:
     skip_finished: bool = False
     cache_dir: Path | None = None
     # Off unless asked: `flume check grain-restart` (the quick campaign's 2D scene at 22.4
-    # deg, 7 seeds, obstacle runs from t = 0 after the same undisturbed runs) reads P_max
-    # 17 % higher restarted (1.97 standard errors; L_DZ +4 %, 1.45), as 5 seeds at 25.5 deg
-    # did before (+20 %, 2.4), also after the restart deck took the walls' contact history
-    # back; until more seeds settle it the campaigns run the obstacle run from t = 0.
+    # deg, 10 seeds, obstacle runs from t = 0 after the same undisturbed runs) reads P_max
+    # 21 % higher restarted (2.3 standard errors; L_DZ +3.5 %, 1.6), as 5 seeds at 25.5
+    # deg did before (+20 %, 2.4), also after the restart deck took the walls' contact
+    # history back; the cause is not found, so the campaigns run it from t = 0.
     restart: bool = False
 
     @property
