@@ -58,6 +58,8 @@ CASES = [
     ("ranks-0", lambda t: ["run", "grain_flume", "--ranks", "0"], 2, ["--ranks", ">= 1"]),
     ("obstacle-height-0", lambda t: ["run", "mud_flume", "--obstacle-height", "0"], 2, ["--obstacle-height"]),
     ("restart-upstream-neg", lambda t: ["run", "mud_flume", "--restart-upstream", "-0.2"], 2, ["--restart-upstream"]),
+    ("blow-up-retries-neg", lambda t: ["run", "mud_flume", "--blow-up-retries", "-3"], 2, ["--blow-up-retries", "'-3'", "0 to 10"]),
+    ("check-grain-restart-seeds-1", lambda t: ["check", "grain-restart", "--seeds", "1", "--out", str(t / "r")], 2, ["--seeds", "two"]),
     ("impact-c-neg", lambda t: ["run", "mud_flume", "--impact-sound-speed", "-5"], 2, ["--impact-sound-speed", "-5", ">= 0"]),
     ("layers-0", lambda t: ["validate", "film", "--layers", "0"], 2, ["--layers", ">= 1"]),
     ("film-end-time-0", lambda t: ["validate", "film", "--end-time", "0"], 2, ["--end-time"]),
