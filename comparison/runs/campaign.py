@@ -59,38 +59,39 @@ def _definition(entry):
     return (f"# obstacle_height_m = {entry.obstacle_height!r}\n" + extra + entry.case.to_toml())
 
 
+def _leading_comments(text):
+    lines = text.splitlines()
+    n = next((k for k, line in enumerate(lines) if not line.startswith("#")), len(lines))
+    return lines[:n]
+
+
+def _stored_case(stored, entry):
+    """The case of a folder's stored definition text, or None when its leading comment
+    lines (obstacle height, sensor thicknesses) are not this entry's or it no longer
+    loads."""
+    if _leading_comments(stored) != _leading_comments(_definition(entry)):
+        return None
+    try:
+        return loads_case(stored)
+    except CaseError:
+        return None
+
+
 def _same_definition(stored, entry):
     """Whether a folder's stored definition text is this entry's. The case is compared as
     loaded, so that a schema key added later, whose default is the old behaviour, does
     not make a finished run another case; a text that no longer loads is another case."""
     if stored == _definition(entry):
         return True
-
-    def leading_comments(text):
-        lines = text.splitlines()
-        n = next((k for k, line in enumerate(lines) if not line.startswith("#")), len(lines))
-        return lines[:n]
-
-    if leading_comments(stored) != leading_comments(_definition(entry)):
-        return False
-    try:
-        return loads_case(stored) == entry.case
-    except CaseError:
-        return False
+    case = _stored_case(stored, entry)
+    return case is not None and case == entry.case
 
 
 def _same_runs(stored, entry):
     """Whether a stored definition differs from this entry's only in fields no solver
     reads (a grain material's calibration: cases.case.same_run_inputs)."""
-    lines = stored.splitlines()
-    comments = [line for line in lines if line.startswith("#")]
-    wanted = [line for line in _definition(entry).splitlines() if line.startswith("#")]
-    if comments != wanted:
-        return False
-    try:
-        return same_run_inputs(entry.case, loads_case(stored))
-    except CaseError:
-        return False
+    case = _stored_case(stored, entry)
+    return case is not None and same_run_inputs(entry.case, case)
 
 
 def case_state(out, entry):
