@@ -24,7 +24,8 @@ from cases.sensors import Schedule, SurgeFront, WallInterpolationSensor
 from .model import BlowUp
 from .operations import ConstantHeadReservoir, InflowBuffer, Outflow
 from .particles import boundary_rows
-from .simulation import Simulation, check_checkpoint, save_checkpoint, start_run
+from .simulation import (Simulation, check_checkpoint, read_clocks, save_checkpoint,
+                         start_run)
 
 STATE_AT_FRONT = "state_at_front.npz"
 # a run that blows up and may retry (blow_up_retries) goes back to its last checkpoint (or
@@ -365,7 +366,7 @@ def run_flume(case, out_dir, allow_coarse=False, sensor_thicknesses=None, progre
                 "events": impact.events},
             "reservoir_mode": scene.reservoir_mode, "started_from": started_from,
             "blow_up_retries": retries,
-            "time_step_factor": case.sph.time_step_factor * RETRY_TIME_STEP_SCALE ** len(retries),
+            "time_step_factor": retried_time_step_factor(case, len(retries)),
             "stop_rule": (stop_rule.record(case.run.end_time) if stop_rule is not None else
                           {"kind": "end_time", "cap_s": case.run.end_time}),
             "diagnostics": model.diagnostics()}))
@@ -374,21 +375,26 @@ def run_flume(case, out_dir, allow_coarse=False, sensor_thicknesses=None, progre
                         saved if saved.exists() else None)
 
 
+def retried_time_step_factor(case, retries):
+    """The time-step factor [-] of a run of case after `retries` blow-up retries."""
+    return case.sph.time_step_factor * RETRY_TIME_STEP_SCALE ** retries
+
+
 def _retry_record(err, checkpoint, model, case, number, leg_wall_s, started_from):
     """The record of retry `number` after the BlowUp err: where it goes back to (the
     checkpoint's time, else the run's start), the time-step factor from then on and the
     wall time [s] of the leg lost since that point."""
     if checkpoint.exists():
         with np.load(checkpoint, allow_pickle=False) as data:
-            back_to = float(data["clock_time_s"])
-            wall_at_checkpoint = float(data["clock_wall_time_total_s"]) \
-                if "clock_wall_time_total_s" in data.files else 0.0
-        lost = max(float(getattr(model, "wall_time_total_s", 0.0)) - wall_at_checkpoint, 0.0)
+            clocks = read_clocks(data)
+        back_to = clocks["time_s"]
+        lost = max(float(getattr(model, "wall_time_total_s", 0.0))
+                   - clocks["wall_time_total_s"], 0.0)
     else:
         back_to = float(started_from["time_s"]) if started_from else 0.0
         lost = leg_wall_s
     return {"retry": number, "blow_up": str(err), "cause": err.cause,
             "blow_up_time_s": float(err.time_s), "blow_up_step": int(err.step),
             "resumed_from_s": back_to,
-            "time_step_factor": case.sph.time_step_factor * RETRY_TIME_STEP_SCALE ** number,
+            "time_step_factor": retried_time_step_factor(case, number),
             "lost_wall_time_s": lost}
