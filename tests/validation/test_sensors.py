@@ -83,6 +83,23 @@ def test_thickness_profile_is_a_partition_of_unity_and_conserves_volume():
     assert np.sum(thickness) * D / 8 == pytest.approx(40 * 7 * D * D, rel=1e-9)
 
 
+@pytest.mark.parametrize("x_start, count", [(-0.3, 4000), (0.4, 300), (5.0, 50)])
+def test_thickness_profile_on_the_grid_equals_the_tent_at_each_particle(x_start, count):
+    """The fast path (half-width a whole number of grid steps: a linear share of each
+    particle between its grid neighbours, convolved with the sampled tent) against each
+    particle's tent weight at each grid point, on scattered particles of unequal volume,
+    the grid covering all, part or none of them."""
+    from cases.sensors import _tent_profile_direct, _tent_profile_on_grid
+
+    rng = np.random.default_rng(7)
+    x = rng.uniform(-0.2, 1.5, 3000)
+    volume = D * D * rng.uniform(0.8, 1.2, x.size)
+    direct = _tent_profile_direct(x, volume, x_start, D / 8, count, D)
+    fast = _tent_profile_on_grid(x, volume, x_start, D / 8, count, 8)
+    assert fast.shape == direct.shape == (count,)
+    assert np.max(np.abs(fast - direct)) <= 1e-12 * max(np.max(np.abs(direct)), D)
+
+
 def test_surge_front_of_a_block_is_its_edge():
     front = SurgeFront("front", 0.1, D)
     assert front.position(view_of(*lattice(30, 10))) == pytest.approx(0.30, abs=1e-12)
