@@ -33,8 +33,8 @@ def wall_sensor_name(name, thickness, spacing):
 def flume_sensors(case, spacing, sensor_thicknesses, wall_boxes=True):
     """The sensors of a flume case, all located from the scene: the surge front, a probe at
     the obstacle position, the free surface, and with an obstacle the wall boxes per
-    sensor thickness [m] (wall_boxes=False: a solver that measures the wall force
-    itself) and the wall pressure profile P(z) (bins of 2 spacings, PROFILE_AVERAGE_STEPS
+    sensor thickness [m], their pressure a time mean over each sample interval
+    (wall_boxes=False: a solver that measures the wall force itself) and the wall pressure profile P(z) (bins of 2 spacings, PROFILE_AVERAGE_STEPS
     -step averages every PROFILE_INTERVAL_S for a solver that steps the run loop's way;
     a solver that only samples gives instants). spacing [m]: the particle spacing or the
     grain diameter."""
@@ -56,7 +56,7 @@ def flume_sensors(case, spacing, sensor_thicknesses, wall_boxes=True):
         for thickness in sensor_thicknesses:
             for name, box in scene.wall_sensor_boxes(thickness).items():
                 sensors.append(BoxSensor(wall_sensor_name(name, thickness, spacing), box,
-                                         interval, spacing))
+                                         interval, spacing, time_average=True))
         bins = max(1, int(round(scene.obstacle_height / (2 * spacing))))
         profile_box = Rectangle(scene.obstacle_position - DEFAULT_SENSOR_THICKNESS_SPACINGS *
                                 spacing, scene.obstacle_position, 0.0, scene.obstacle_height)

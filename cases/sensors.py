@@ -77,21 +77,53 @@ class BoxSensor:
     above the box's bottom, and the integrated thickness (particle volume in the
     box divided by its width). Quantities: pressure_pa, u_m_s, w_m_s,
     density_kg_m3, count, top_m, thickness_m.
+
+    time_average=True (the flume's wall boxes): pressure_pa is the time mean of the box's
+    mean pressure over the sample interval, every solver step of it, as the grain solver
+    averages its wall force (so that a 5 ms filter of the series is a 5 ms mean of the
+    pressure, not of two or three instants of its acoustic ringing); pressure_instant_pa
+    the instant, averaged_s the time the mean covers. The solver fills the accumulator
+    that bind_accumulator hands the sensor (sph.model.Model.average_pressures_in); one
+    that does not gives the instant (averaged_s = 0).
     """
 
     quantities = {"pressure_pa": "Pa", "u_m_s": "m/s", "w_m_s": "m/s",
                   "density_kg_m3": "kg/m3", "count": "1", "top_m": "m", "thickness_m": "m"}
 
-    def __init__(self, name, box: Rectangle, interval_s, particle_spacing, start_s=0.0):
+    def __init__(self, name, box: Rectangle, interval_s, particle_spacing, start_s=0.0,
+                 time_average=False):
         self.name = name
         self.box = box
         self.schedule = Schedule(interval_s, start_s)
         self.particle_spacing = particle_spacing
+        self.time_average = bool(time_average)
+        self.accumulator = None
+        if self.time_average:
+            self.quantities = {**BoxSensor.quantities, "pressure_instant_pa": "Pa",
+                               "averaged_s": "s"}
+
+    def bind_accumulator(self, accumulator):
+        """accumulator: a writable array (integral of the box's mean pressure [Pa s], of
+        time [s], of its count [s]) that the solver adds every step to."""
+        self.accumulator = accumulator
 
     def due(self, time_s):
         return self.schedule.due(time_s)
 
     def sample(self, view, time_s):
+        out = self._instant(view)
+        if self.time_average:
+            out["pressure_instant_pa"] = out["pressure_pa"]
+            averaged = 0.0
+            if self.accumulator is not None:
+                averaged = float(self.accumulator[1])
+                if averaged > 0.0:
+                    out["pressure_pa"] = float(self.accumulator[0]) / averaged
+                self.accumulator[:] = 0.0
+            out["averaged_s"] = averaged
+        return out
+
+    def _instant(self, view):
         inside = ((view.x >= self.box.x_min) & (view.x < self.box.x_max)
                   & (view.z >= self.box.z_min) & (view.z < self.box.z_max))
         count = int(inside.sum())

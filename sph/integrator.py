@@ -256,13 +256,38 @@ def filter_due(step_count, period_steps, time_before, time_after, interval_s):
 
 
 @numba.njit(cache=True)
+def accumulate_box_pressures(x, z, p, fluid_idx, box_bounds, box_sums, dt):
+    """Add one step of dt [s] to the time means of the fluid pressure in boxes: for box k
+    (box_bounds[k] = x_min, x_max, z_min, z_max [m], x_min <= x < x_max, z likewise),
+    box_sums[k] += (dt x the mean pressure [Pa] of the fluid particles inside, 0 when
+    none; dt; dt x their count)."""
+    boxes = box_bounds.shape[0]
+    for k in range(boxes):
+        x_min, x_max = box_bounds[k, 0], box_bounds[k, 1]
+        z_min, z_max = box_bounds[k, 2], box_bounds[k, 3]
+        total = 0.0
+        count = 0
+        for a in range(fluid_idx.shape[0]):
+            i = fluid_idx[a]
+            if x[i] >= x_min and x[i] < x_max and z[i] >= z_min and z[i] < z_max:
+                total += p[i]
+                count += 1
+        if count:
+            box_sums[k, 0] += dt * total / count
+        box_sums[k, 1] += dt
+        box_sums[k, 2] += dt * count
+
+
+@numba.njit(cache=True)
 def advance(pa, prm, nbr_start, nbr, pair_factor, time, dt, t_end, max_steps, step_count,
-            counters):
+            counters, box_bounds, box_sums):
     """Step from `time` to `t_end` [s] (the last step shortened to land on it).
 
     Returns (time, dt_next, step_count, status, bad_particle, nbr_start, nbr,
     pair_factor); status is one of STATUS_*. `step_count` is the run's total,
-    which schedules the density filter; counters accumulate COUNTER_NAMES.
+    which schedules the density filter; counters accumulate COUNTER_NAMES. After each
+    step the fluid pressure in the boxes box_bounds (K x 4, none when K = 0) is added to
+    their time means box_sums (K x 3, accumulate_box_pressures).
     """
     half_skin_sq = (0.5 * (prm.list_radius - 2.0 * prm.h)) ** 2
     steps_here = 0
@@ -301,6 +326,9 @@ def advance(pa, prm, nbr_start, nbr, pair_factor, time, dt, t_end, max_steps, st
             _shift(pa, prm, nbr_start, nbr, pair_factor,
                    prm.shifting_interval if prm.shifting_interval > 0.0 else step, grad_x,
                    grad_z, divergence, shift_x, shift_z, rho_grad_x, rho_grad_z)
+        if box_bounds.shape[0]:
+            accumulate_box_pressures(pa.x, pa.z, pa.p, pa.fluid_idx, box_bounds, box_sums,
+                                     time_after - time)
         time = time_after
         counters[6] += _capped_count(pa)
         counters[7] += pa.fluid_idx.shape[0]

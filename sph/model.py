@@ -110,6 +110,9 @@ class Model:
         self.inserted_mass = 0.0
         self.removed_mass = 0.0
         self.builds_at_reorder = 0
+        # boxes whose fluid pressure the step loop time-averages (average_pressure_in)
+        self.box_bounds = np.zeros((0, 4))
+        self.box_sums = np.zeros((0, 3))
         self.threads = 1 if particles.x.size < SERIAL_BELOW_PARTICLES else numba.get_num_threads()
         self._rebuild()
         evaluate_rates(self.pa, self.prm, self.nbr_start, self.nbr, self.pair_factor)
@@ -271,7 +274,8 @@ class Model:
             (self.time_s, self.dt, self.step_count, status, bad, self.nbr_start, self.nbr,
              self.pair_factor) = advance(self.pa, self.prm, self.nbr_start, self.nbr,
                                          self.pair_factor, self.time_s, self.dt, t_end, max_steps,
-                                         self.step_count, self.counters)
+                                         self.step_count, self.counters, self.box_bounds,
+                                         self.box_sums)
         fluid = self.pa.fluid_idx
         if fluid.size:
             deviation = float(np.max(np.abs(self.pa.rho[fluid] - self.prm.rho0))) / self.prm.rho0
@@ -285,6 +289,17 @@ class Model:
             raise BlowUp(STATUS_NAMES[status], self.step_count, self.time_s,
                          int(self.ids[bad]) if bad >= 0 else -1, position)
         return status
+
+    def average_pressures_in(self, boxes):
+        """From now on, every step adds its fluid pressure in each of `boxes` (Rectangles:
+        x_min <= x < x_max, z_min <= z < z_max [m]) to a time mean. Returns the
+        accumulators, box_sums (one row per box: the integrals over time of the box's mean
+        pressure [Pa s], of time [s] and of its particle count [s]), which the sensors
+        read and zero at each sample; a second call replaces the boxes."""
+        self.box_bounds = np.array([[b.x_min, b.x_max, b.z_min, b.z_max] for b in boxes],
+                                   dtype=np.float64).reshape(-1, 4)
+        self.box_sums = np.zeros((self.box_bounds.shape[0], 3))
+        return self.box_sums
 
     def step(self, dt=None):
         """One step of dt [s] (default: the adaptive one)."""

@@ -105,6 +105,12 @@ class Simulation:
         self.resumed = False
         for sensor in self.sensors:
             results.add_series(sensor.name, sensor.quantities)
+        # the time-averaging sensors' boxes, accumulated by the step loop itself
+        averaging = [s for s in self.sensors if getattr(s, "time_average", False)]
+        if averaging:
+            sums = model.average_pressures_in([s.box for s in averaging])
+            for k, sensor in enumerate(averaging):
+                sensor.bind_accumulator(sums[k])
 
     def _next_stop(self):
         times = [self.end_time_s]
@@ -466,7 +472,7 @@ def save_checkpoint(path, model):
 
     arrays = {f"pa_{name}": getattr(model.pa, name) for name in model.pa._fields}
     arrays.update(nbr_start=model.nbr_start, nbr=model.nbr, pair_factor=model.pair_factor,
-                  ids=model.ids, counters=model.counters,
+                  ids=model.ids, counters=model.counters, box_sums=model.box_sums,
                   numerics=np.array([model.prm.c, model.prm.viscosity_max,
                                      model.particle_spacing, model.prm.filter_interval]),
                   **{f"clock_{name}": np.array(value)
@@ -499,6 +505,9 @@ def load_checkpoint(path, model):
     model.pa = pa
     model.nbr_start, model.nbr, model.pair_factor = data["nbr_start"], data["nbr"], data["pair_factor"]
     model.ids, model.counters = data["ids"], data["counters"].copy()
+    if "box_sums" in data.files and data["box_sums"].shape == model.box_sums.shape:
+        # in place: the time-averaging sensors hold rows of this array
+        model.box_sums[:] = data["box_sums"]
     set_clocks(model, read_clocks(data))
     numerics = data["numerics"] if "numerics" in data.files else None
     if numerics is not None and numerics.size >= 4 and (
