@@ -262,20 +262,26 @@ def accumulate_box_pressures(x, z, p, fluid_idx, box_bounds, box_sums, dt):
     box_sums[k] += (dt x the mean pressure [Pa] of the fluid particles inside, 0 when
     none; dt; dt x their count)."""
     boxes = box_bounds.shape[0]
+    # one pass over the fluid: most particles lie outside the boxes' common hull
+    x_lo, x_hi = box_bounds[:, 0].min(), box_bounds[:, 1].max()
+    z_lo, z_hi = box_bounds[:, 2].min(), box_bounds[:, 3].max()
+    totals = np.zeros(boxes)
+    counts = np.zeros(boxes, dtype=np.int64)
+    for a in range(fluid_idx.shape[0]):
+        i = fluid_idx[a]
+        xi, zi = x[i], z[i]
+        if xi < x_lo or xi >= x_hi or zi < z_lo or zi >= z_hi:
+            continue
+        for k in range(boxes):
+            if (xi >= box_bounds[k, 0] and xi < box_bounds[k, 1] and zi >= box_bounds[k, 2]
+                    and zi < box_bounds[k, 3]):
+                totals[k] += p[i]
+                counts[k] += 1
     for k in range(boxes):
-        x_min, x_max = box_bounds[k, 0], box_bounds[k, 1]
-        z_min, z_max = box_bounds[k, 2], box_bounds[k, 3]
-        total = 0.0
-        count = 0
-        for a in range(fluid_idx.shape[0]):
-            i = fluid_idx[a]
-            if x[i] >= x_min and x[i] < x_max and z[i] >= z_min and z[i] < z_max:
-                total += p[i]
-                count += 1
-        if count:
-            box_sums[k, 0] += dt * total / count
+        if counts[k]:
+            box_sums[k, 0] += dt * totals[k] / counts[k]
         box_sums[k, 1] += dt
-        box_sums[k, 2] += dt * count
+        box_sums[k, 2] += dt * counts[k]
 
 
 @numba.njit(cache=True)
