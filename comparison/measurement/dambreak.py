@@ -183,6 +183,7 @@ def rms_error(t_sim, v_sim, t_ref, v_ref, t_min, t_max):
 SERIES = {"h1_top": ("h1", "top_m"), "h1_thickness": ("h1", "thickness_m"),
           "h2_top": ("h2", "top_m"), "h2_thickness": ("h2", "thickness_m"),
           "p2_box": ("p2_box", "pressure_pa"), "p2_box_count": ("p2_box", "count"),
+          "p2_box_mean": ("p2_box_mean", "pressure_pa"),
           "p2_wall": ("p2_wall", "pressure_pa"), "p2_interp": ("p2_interp", "pressure_pa"),
           "front": ("front", "front_m")}
 
@@ -301,5 +302,13 @@ def analyse(case, t, columns):
         else:
             out.update({f"interp_{k}" if k.startswith("p_") else k: v
                         for k, v in published.items()})
+    if "p2_box_mean" in columns:  # the box's time means (the flume's wall-box reading)
+        p_mean = moving_average(columns["p2_box_mean"], window)
+        out["p_mean_rms_error_pa"] = rms_error(t_star, p_mean, exp["p2"][1], exp["p2"][2],
+                                               lo, hi)
+        out["p_mean_rms_error_raw_pa"] = rms_error(t_star, columns["p2_box_mean"],
+                                                   exp["p2"][1], exp["p2"][2], lo, hi)
+        out["p_mean_noise_peak_to_peak_pa"] = p2p(np.asarray(columns["p2_box_mean"]))
+        out["p_mean_first_peak_pa"] = first_peak(t_star, columns["p2_box_mean"], rise_sim)[1]
     filtered = {"p2_box_filtered": p_box, "p2_wall_filtered": p_wall}
     return out, t_star, filtered

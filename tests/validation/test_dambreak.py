@@ -8,6 +8,7 @@ import json
 import math
 
 import numpy as np
+import pandas as pd
 import pytest
 
 from cases.constants import GRAVITY
@@ -125,6 +126,15 @@ def test_coarse_dambreak_writes_the_results_folder(coarse_run):
         assert (out / name).is_file(), name
     header = (out / "dambreak_series.csv").read_text().splitlines()[0].split(",")
     assert header[:2] == ["time_s", "time_star"] and "p2_box_filtered_pa" in header
+    # the transducer box also read as time means over each sample interval
+    assert "p2_box_mean_pa" in header
+    means = pd.read_csv(out / "sensors" / "p2_box_mean.csv")
+    # every row after t = 0 covers the shipped case's 1 ms interval (the last one may be
+    # shorter: the run ends at its end time)
+    covered = means["averaged_s"].iloc[1:-1].to_numpy()
+    assert covered == pytest.approx(np.full(covered.size, 0.001), rel=1e-6)
+    for key in ("p_mean_rms_error_pa", "p_mean_noise_peak_to_peak_pa"):
+        assert key in summary
 
 
 @pytest.mark.e2e

@@ -76,7 +76,8 @@ SUMMARY_KEYS = ["status", "particle_spacing_m", "sound_speed_m_s", "covered_time
                 "interp_p_rms_error_vs_second_published_pa",
                 "first_impact_time_star_sim",
                 "first_impact_time_star_exp", "p_first_peak_pa", "p_first_peak_exp_pa",
-                "p_noise_peak_to_peak_pa", "p_noise_peak_to_peak_filtered_pa", "particle_shifting",
+                "p_noise_peak_to_peak_pa", "p_noise_peak_to_peak_filtered_pa",
+                "p_mean_rms_error_pa", "p_mean_noise_peak_to_peak_pa", "particle_shifting",
                 "vof_h1_rms_error_m", "vof_h2_rms_error_m", "vof_p_rms_error_pa",
                 "particles", "steps", "wall_time_s", "particle_steps_per_s"]
 # what the sound-speed study keeps of each run
@@ -114,7 +115,8 @@ def dambreak_case(spacing=None, case_path=None, sound_speed=None, end_time=None)
 
 
 def sensors_for(case, model):
-    """The probes, the transducer box, the wall-particle transducer and the front."""
+    """The probes, the transducer box (its instants, and its time means over each sample
+    interval), the wall-particle transducer, the face-interpolated one and the front."""
     d = case.sph.particle_spacing
     plate = case.scene.width
     every = case.run.sample_interval
@@ -123,6 +125,9 @@ def sensors_for(case, model):
         DepthProbe("h1", plate - H1_FROM_PLATE_M, every, d),
         DepthProbe("h2", plate - H2_FROM_PLATE_M, every, d),
         BoxSensor("p2_box", Rectangle(plate - d, plate, z0, z1), every, d),
+        # the same box read as the flume's wall boxes are: time means over each interval
+        BoxSensor("p2_box_mean", Rectangle(plate - d, plate, z0, z1), every, d,
+                  time_average=True),
         SensorOnView(WallPressureSensor("p2_wall", Rectangle(plate, plate + d, z0, z1), every),
                      model.wall_view),
         # the transducer face read as the experiment: 19 points (5 mm apart) on x = plate
@@ -231,6 +236,7 @@ def _write_series(out_dir, t, t_star, columns):
 
 def _series_label(name):
     units = {"p2_box": "p2_box_pa", "p2_wall": "p2_wall_pa", "p2_interp": "p2_interp_pa",
+             "p2_box_mean": "p2_box_mean_pa",
              "p2_box_filtered": "p2_box_filtered_pa", "p2_wall_filtered": "p2_wall_filtered_pa",
              "p2_box_count": "p2_box_count", "front": "front_m"}
     return units.get(name, name + "_m")
