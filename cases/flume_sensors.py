@@ -34,8 +34,8 @@ def flume_sensors(case, spacing, sensor_thicknesses, wall_boxes=True):
     """The sensors of a flume case, all located from the scene: the surge front, a probe at
     the obstacle position, the free surface, and with an obstacle the wall boxes per
     sensor thickness [m], their pressure a time mean over each sample interval
-    (wall_boxes=False: a solver that measures the wall force itself) and the wall pressure profile P(z) (bins of 2 spacings, PROFILE_AVERAGE_STEPS
-    -step averages every PROFILE_INTERVAL_S for a solver that steps the run loop's way;
+    (wall_boxes=False: a solver that measures the wall force itself) and the wall
+    pressure profile P(z) (bins of 2 spacings, PROFILE_AVERAGE_STEPS-step averages every PROFILE_INTERVAL_S for a solver that steps the run loop's way;
     a solver that only samples gives instants). spacing [m]: the particle spacing or the
     grain diameter."""
     scene = case.scene

@@ -110,7 +110,7 @@ class Model:
         self.inserted_mass = 0.0
         self.removed_mass = 0.0
         self.builds_at_reorder = 0
-        # boxes whose fluid pressure the step loop time-averages (average_pressure_in)
+        # boxes whose fluid pressure the step loop time-averages (average_pressures_in)
         self.box_bounds = np.zeros((0, 4))
         self.box_sums = np.zeros((0, 3))
         self.threads = 1 if particles.x.size < SERIAL_BELOW_PARTICLES else numba.get_num_threads()
