@@ -35,8 +35,9 @@ def flume_sensors(case, spacing, sensor_thicknesses, wall_boxes=True):
     the obstacle position, the free surface, and with an obstacle the wall boxes per
     sensor thickness [m], their pressure a time mean over each sample interval
     (wall_boxes=False: a solver that measures the wall force itself) and the wall
-    pressure profile P(z) (bins of 2 spacings, PROFILE_AVERAGE_STEPS-step averages every PROFILE_INTERVAL_S for a solver that steps the run loop's way;
-    a solver that only samples gives instants). spacing [m]: the particle spacing or the
+    pressure profile P(z) (bins of 2 spacings, PROFILE_AVERAGE_STEPS-step averages
+    every PROFILE_INTERVAL_S for a solver that steps the run loop's way; a solver that
+    only samples gives instants). spacing [m]: the particle spacing or the
     grain diameter."""
     scene = case.scene
     interval = case.run.sample_interval
