@@ -256,17 +256,17 @@ def filter_due(step_count, period_steps, time_before, time_after, interval_s):
 
 
 @numba.njit(cache=True)
-def accumulate_box_pressures(x, z, p, fluid_idx, box_bounds, box_sums, dt):
+def accumulate_box_pressures(x, z, p, fluid_idx, box_bounds, box_sums, dt, totals, counts):
     """Add one step of dt [s] to the time means of the fluid pressure in boxes: for box k
     (box_bounds[k] = x_min, x_max, z_min, z_max [m], x_min <= x < x_max, z likewise),
     box_sums[k] += (dt x the mean pressure [Pa] of the fluid particles inside, 0 when
-    none; dt; dt x their count)."""
+    none; dt; dt x their count). totals, counts: scratch of one entry per box."""
     boxes = box_bounds.shape[0]
     # one pass over the fluid: most particles lie outside the boxes' common hull
     x_lo, x_hi = box_bounds[:, 0].min(), box_bounds[:, 1].max()
     z_lo, z_hi = box_bounds[:, 2].min(), box_bounds[:, 3].max()
-    totals = np.zeros(boxes)
-    counts = np.zeros(boxes, dtype=np.int64)
+    totals[:] = 0.0
+    counts[:] = 0
     for a in range(fluid_idx.shape[0]):
         i = fluid_idx[a]
         xi, zi = x[i], z[i]
@@ -303,6 +303,8 @@ def advance(pa, prm, nbr_start, nbr, pair_factor, time, dt, t_end, max_steps, st
     divergence, shift_x, shift_z = np.zeros(n_shift), np.zeros(n_shift), np.zeros(n_shift)
     rho_grad_x, rho_grad_z = np.zeros(n_shift), np.zeros(n_shift)
     density_grad_x, density_grad_z, inv_rho, pressure_term = rate_scratch(pa, prm)
+    box_totals = np.zeros(box_bounds.shape[0])
+    box_counts = np.zeros(box_bounds.shape[0], dtype=np.int64)
     while time < t_end:
         if steps_here >= max_steps:
             return time, dt, step_count, STATUS_MAX_STEPS, -1, nbr_start, nbr, pair_factor
@@ -334,7 +336,7 @@ def advance(pa, prm, nbr_start, nbr, pair_factor, time, dt, t_end, max_steps, st
                    grad_z, divergence, shift_x, shift_z, rho_grad_x, rho_grad_z)
         if box_bounds.shape[0]:
             accumulate_box_pressures(pa.x, pa.z, pa.p, pa.fluid_idx, box_bounds, box_sums,
-                                     time_after - time)
+                                     time_after - time, box_totals, box_counts)
         time = time_after
         counters[6] += _capped_count(pa)
         counters[7] += pa.fluid_idx.shape[0]
