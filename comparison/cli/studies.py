@@ -64,7 +64,7 @@ def cmd_convergence(args):
                     obstacle_height=args.obstacle_height, overrides=overrides,
                     workers=args.workers or 1, threads=threads,
                     working_spacing=args.working_spacing, exponent=args.order,
-                    progress=not args.quiet)
+                    progress=not args.quiet, seeds=args.seeds)
     report_convergence(out)
     return 0
 
@@ -145,6 +145,9 @@ def register(sub):
     conv.add_argument("--set", action="append", metavar="TABLE.KEY=VALUE",
                       help="override a case-file key, e.g. scene.obstacle_position_m=0.8 "
                       "(repeatable)")
+    conv.add_argument("--seeds", type=int, default=1, help="realizations per spacing and "
+                      "slope (sph.realization_seed; default 1): the fits run over all of them "
+                      "and each spacing's mean and standard error are reported")
     conv.add_argument("--quick", action="store_true", help="shortened flume (reservoir 0.2 m, "
                       "wall 0.45 m downstream, 0.45 s) and spacings 5 and 2.5 mm")
     conv.add_argument("--out", help="study folder, a campaign folder too (default "

@@ -17,14 +17,17 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.optimize import minimize_scalar
 
+from comparison.formulas.ensemble_difference import ensemble_difference
 from comparison.formulas.fits import fit_affine
 
 EXPONENT_BOUNDS = (0.25, 4.0)
 # the quantities the convergence study extrapolates (key of its tables -> what it is;
 # all of the global wall sensor): the 5 ms-filtered spike, the same filtered over 20 ms
-# (the flow's time scale) and the plateau
+# (the flow's time scale), the plateau, and the impact's impulse per unit area over the
+# 20 ms after impact as a mean pressure (a momentum balance, where the spike's shape
+# depends on the resolution)
 QUANTITIES = {"p_max": "P_max (5 ms filter)", "p_max_20ms": "P_max (20 ms filter)",
-              "p_plateau": "P_plateau"}
+              "p_plateau": "P_plateau", "p_impact_20ms": "mean P over 20 ms after impact"}
 
 
 def power_law(spacing, limit, coefficient, exponent):
@@ -120,6 +123,41 @@ def fit_limit(spacings, values, exponent=None, bounds=EXPONENT_BOUNDS):
     note = "" if dof > 0 else "exact fit (3 spacings, 3 parameters): no parameter uncertainty"
     return LimitFit(float(c0), limit_se, float(c1) / scale ** p, p, exponent_se, True,
                     int(x.size), math.sqrt(rss_p / x.size), note)
+
+
+def ensemble_by_spacing(spacings, values):
+    """Per distinct spacing d [m], finest last: {spacing_m, realizations n, mean, std
+    (ddof 1; NaN for n = 1), sem = std / sqrt(n)} of the finite values (units of the
+    values) of the realizations run at it."""
+    d = np.asarray(spacings, dtype=float).ravel()
+    y = np.asarray(values, dtype=float).ravel()
+    rows = []
+    for spacing in sorted(np.unique(d[np.isfinite(d)]), reverse=True):
+        mine = y[(d == spacing) & np.isfinite(y)]
+        if not mine.size:
+            continue
+        std = float(mine.std(ddof=1)) if mine.size > 1 else float("nan")
+        rows.append({"spacing_m": float(spacing), "realizations": int(mine.size),
+                     "mean": float(mine.mean()), "std": std,
+                     "sem": std / math.sqrt(mine.size)})
+    return rows
+
+
+def finest_two_difference(ensembles):
+    """How far the two finest spacings' ensemble means lie apart, from
+    ensemble_by_spacing's rows: {finer_m, coarser_m, relative_difference (finer - coarser)
+    over their mean [-], relative_standard_error [-] (NaN when a spacing has one
+    realization), standard_errors_apart}; None with fewer than two spacings."""
+    if len(ensembles) < 2:
+        return None
+    coarser, finer = ensembles[-2], ensembles[-1]
+    diff = ensemble_difference(finer["mean"], finer["sem"], coarser["mean"], coarser["sem"])
+    scale = 0.5 * (finer["mean"] + coarser["mean"])
+    return {"finer_m": finer["spacing_m"], "coarser_m": coarser["spacing_m"],
+            "relative_difference": diff.difference / scale if scale else float("nan"),
+            "relative_standard_error": diff.standard_error / abs(scale) if scale
+            else float("nan"),
+            "standard_errors_apart": diff.standard_errors_apart}
 
 
 def combine_limits(fits, linear_limits=None):

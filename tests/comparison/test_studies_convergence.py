@@ -120,7 +120,11 @@ def test_campaign_measures_every_sensor_thickness(tmp_path):
     # not below the regime filter's peak (the same filter within 0.1 s of impact)
     assert four["p_max_20ms_global_pa"] <= four["p_max_global_pa"] * (1 + 1e-12)
     assert four["p_max_20ms_global_pa"] >= summary["p_peak_regime_filter_pa"] * (1 - 1e-12)
-    assert {f["quantity"] for f in result["fits"]} == {"p_max", "p_max_20ms", "p_plateau"}
+    # the mean over the 20 ms after impact is the mean of one 10-sample window: not above
+    # the largest 10-sample moving mean
+    assert 0 < four["p_impact_20ms_global_pa"] <= four["p_max_20ms_global_pa"] * (1 + 1e-12)
+    assert {f["quantity"] for f in result["fits"]} == {"p_max", "p_max_20ms", "p_plateau",
+                                                       "p_impact_20ms"}
     assert all("two distinct spacings" in f["note"] for f in result["fits"])
     assert (tmp_path / "section.html").exists() and (tmp_path / "convergence.png").exists()
     # resumable: a second call runs nothing and gives the same points
@@ -154,3 +158,48 @@ def test_combine_counts_the_order_choice():
     # the distance to the p = 1 limit, which lies below P0 for a convex P(d)
     assert combined["order_difference"] == pytest.approx(P0 - linear.limit, rel=1e-6)
     assert combined["total_uncertainty"] == pytest.approx(combined["order_difference"])
+
+
+def test_mean_after_impact_is_the_impulse_over_the_window():
+    from comparison.runs.studies.convergence import mean_after
+
+    # interval means of p(t) = 1000 t [Pa] over 2 ms intervals stamped at their ends: their
+    # mean over (0.1, 0.12] is the exact integral of p over that window / 20 ms
+    t = np.arange(1, 201) * 0.002
+    means = 1000.0 * (t - 0.001)
+    assert mean_after(t, means, 0.1, 0.02) == pytest.approx(1000.0 * 0.11, rel=1e-12)
+    assert np.isnan(mean_after(t, means, float("nan"), 0.02))
+    assert np.isnan(mean_after(t, means, 1.0, 0.02))
+
+
+def test_ensembles_by_spacing_and_the_finest_two():
+    from comparison.formulas.convergence import ensemble_by_spacing, finest_two_difference
+
+    d = [0.005] * 3 + [0.0025] * 3 + [0.00125] * 2
+    p = [100.0, 110.0, 120.0, 200.0, 210.0, 220.0, 190.0, 230.0]
+    rows = ensemble_by_spacing(d, p)
+    assert [r["spacing_m"] for r in rows] == [0.005, 0.0025, 0.00125]
+    assert rows[1]["mean"] == pytest.approx(210.0) and rows[1]["std"] == pytest.approx(10.0)
+    assert rows[2]["sem"] == pytest.approx(np.std([190.0, 230.0], ddof=1) / np.sqrt(2))
+    diff = finest_two_difference(rows)
+    assert diff["relative_difference"] == pytest.approx(0.0)
+    se = np.hypot(rows[1]["sem"], rows[2]["sem"]) / 210.0
+    assert diff["relative_standard_error"] == pytest.approx(se)
+    assert finest_two_difference(rows[:1]) is None
+    single = ensemble_by_spacing([0.005, 0.0025], [1.0, 2.0])
+    assert np.isnan(single[0]["sem"])
+    assert np.isnan(finest_two_difference(single)["standard_errors_apart"])
+
+
+def test_seeded_study_runs_distinct_realizations():
+    from comparison.runs.studies.convergence import QUICK_OVERRIDES, convergence_campaign
+
+    campaign = convergence_campaign("mud_flume", [12.0], [0.005, 0.0025], [4],
+                                    {(0.005, 12.0): 0.02, (0.0025, 12.0): 0.02},
+                                    QUICK_OVERRIDES, seeds=3)
+    assert len(campaign.cases) == 6
+    seeds = {(c.case.sph.particle_spacing, c.case.sph.realization_seed) for c in campaign.cases}
+    assert len(seeds) == 6 and {c.ensemble_member for c in campaign.cases} == {1, 2, 3}
+    # the realizations of one spacing differ only in their seed
+    same = [c.case for c in campaign.cases if c.case.sph.particle_spacing == 0.005]
+    assert len({c.sph.realization_seed for c in same}) == 3

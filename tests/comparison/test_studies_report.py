@@ -80,7 +80,8 @@ def test_convergence_section_from_written_records(tmp_path):
                             "sensor_thickness_spacings": 4.0, "status": "finished",
                             "p_max_global_pa": 1000 + 1e5 * d,
                             "p_max_20ms_global_pa": 600 + 1e4 * d,
-                            "p_plateau_global_pa": 440.0 + 1e3 * d} for d in spacings])
+                            "p_plateau_global_pa": 440.0 + 1e3 * d,
+                            "p_impact_20ms_global_pa": 400.0 + 1e3 * d} for d in spacings])
     points.to_csv(tmp_path / "convergence_points.csv", index=False)
     fits, combined, correction = [], [], None
     for quantity in convergence.QUANTITIES:

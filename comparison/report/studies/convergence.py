@@ -18,7 +18,9 @@ METHOD = ("Obstacle height: the same wall at every spacing, so that only the res
           "at the coarsest spacing runs first (undisturbed run, H = h / 0.86 snapped to that "
           "lattice) and its H is given to every finer spacing (snapped again to each lattice "
           "by the pair runner; the height used is in the table). Every obstacle run starts "
-          "at t = 0.")
+          "at t = 0. With --seeds N, each (spacing, slope) runs N realizations "
+          "(sph.realization_seed); the fits run over every realization, and each spacing's "
+          "mean and standard error and the two finest spacings' difference are reported.")
 # the numbers of a fit the figure computes with (null in the JSON where they were NaN)
 _FIT_NUMBERS = ("limit", "limit_stderr", "coefficient", "exponent", "p_max_working_pa")
 
@@ -89,4 +91,7 @@ def report_convergence(folder):
                          [folder / "convergence.png"],
                          [("Fits per slope and sensor thickness",
                            read_table(folder, "convergence_fits.csv")),
+                          *([("Realizations per spacing (mean, std, standard error)",
+                              read_table(folder, "convergence_ensemble.csv"))]
+                            if (folder / "convergence_ensemble.csv").exists() else []),
                           ("Points", points)])

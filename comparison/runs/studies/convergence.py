@@ -10,7 +10,10 @@ Obstacle height: the same wall at every spacing, so that only the resolution cha
 Given (--obstacle-height), it is used for every case; otherwise the pair at the
 coarsest spacing runs first (undisturbed run, H = h / 0.86 snapped to that lattice) and
 its H is given to every finer spacing (snapped again to each lattice by the pair
-runner; the height used is in the table). Every obstacle run starts at t = 0.
+runner; the height used is in the table). Every obstacle run starts at t = 0. With
+--seeds N, each (spacing, slope) runs N realizations (sph.realization_seed); the fits run
+over every realization, and each spacing's mean and standard error and the two finest
+spacings' difference are reported.
 
 P_max is the maximum of the 5 ms-filtered global wall sensor's pressure over the run
 (comparison.measurement.signals.pressure_signals), per thickness. The same fits are
@@ -18,7 +21,9 @@ made for two quantities of the global sensor that a wall's design uses besides t
 spike (comparison.formulas.convergence.QUANTITIES): P_max filtered over 20 ms
 (comparison.measurement.signals.REGIME_WINDOW_S, the flow's time scale: the impact of a
 weakly compressible fluid rings for a few acoustic times, which the 5 ms filter keeps
-and which moves with the resolution) and P_plateau. Fits: fit_limit (P0 + a d^p, p
+and which moves with the resolution), P_plateau, and the mean pressure over the 20 ms
+after impact (the impulse per unit area the impact delivers over that window, divided by
+it; mean_after). Fits: fit_limit (P0 + a d^p, p
 fitted from 3 spacings up, else p = 1). The working resolution is the coarsest spacing
 unless given; the correction is fitted from its P_max to the extrapolated P0 over
 every (slope, thickness).
@@ -38,7 +43,8 @@ import pandas as pd
 from cases import CaseError
 from cases.campaign import Campaign, campaign_from_dict
 from cases.flume_sensors import wall_sensor_name
-from comparison.formulas.convergence import QUANTITIES, combine_limits, fit_correction, fit_limit
+from comparison.formulas.convergence import (QUANTITIES, combine_limits, ensemble_by_spacing,
+                                             finest_two_difference, fit_correction, fit_limit)
 from comparison.measurement.machine import machine_facts, machine_line
 from comparison.measurement.signals import REGIME_WINDOW_S, lowpass, pressure_signals
 from comparison.runs.campaign import case_folder, case_state, run_campaign
@@ -90,11 +96,12 @@ def _merge(first, second):
 
 
 def convergence_campaign(case, slopes, spacings, thickness_spacings, heights,
-                         overrides=None, workers=1, threads=1):
-    """The Campaign of the study: a case per (spacing [m], slope [deg]); heights:
-    {(spacing, slope): obstacle height H [m], or None: that pair runs its undisturbed run
-    and sets H = h / 0.86}. Every case measures the wall sensors at thickness_spacings
-    (L_c / delta). See run_convergence."""
+                         overrides=None, workers=1, threads=1, seeds=1):
+    """The Campaign of the study: a case per (spacing [m], slope [deg], realization);
+    heights: {(spacing, slope): obstacle height H [m], or None: that pair runs its
+    undisturbed run and sets H = h / 0.86}. seeds: realizations per (spacing, slope)
+    (sph.realization_seed, as a campaign group's seeds). Every case measures the wall
+    sensors at thickness_spacings (L_c / delta). See run_convergence."""
     groups = []
     for spacing in spacings:
         for slope in slopes:
@@ -104,6 +111,8 @@ def convergence_campaign(case, slopes, spacings, thickness_spacings, heights,
                                          {"sph": {"particle_spacing_m": float(spacing)}})}
             if height is not None:
                 group["obstacle_height_m"] = float(height)
+            if seeds > 1:
+                group["seeds"] = int(seeds)
             groups.append(group)
     built = campaign_from_dict({"name": "convergence", "group": groups,
                                 "execution": {"workers": workers, "threads_per_case": threads}})
@@ -133,10 +142,25 @@ def check_spacings(campaign):
                         "0.0025/1.5 is 1.667 mm exactly)")
 
 
+def mean_after(time_s, pressure_pa, start_s, duration_s):
+    """Mean [Pa] of the recorded pressure over the samples in (start_s, start_s +
+    duration_s] [s]: the impulse per unit area over that window divided by its length,
+    exactly so when each sample is the time mean of its sample interval (the wall boxes,
+    cases.sensors.BoxSensor(time_average=True)), each stamped at its interval's end.
+    NaN without a start or without samples in the window."""
+    time_s = np.asarray(time_s, dtype=float)
+    if not math.isfinite(start_s):
+        return float("nan")
+    window = (time_s > start_s) & (time_s <= start_s + duration_s + 1e-12)
+    return float(np.mean(np.asarray(pressure_pa, dtype=float)[window])) if window.any() \
+        else float("nan")
+
+
 def measure_case(folder, spacing, thickness_spacings):
     """{k: {column: value [Pa]}} of a finished case folder, per thickness k [spacings],
     from the obstacle run's wall series: p_max_<sensor> for every wall sensor, and
-    p_max_20ms_global, p_plateau_global (QUANTITIES); missing series give NaN."""
+    p_max_20ms_global, p_plateau_global, p_impact_20ms_global (QUANTITIES); missing
+    series give NaN."""
 
     out = {}
     for k in thickness_spacings:
@@ -154,6 +178,8 @@ def measure_case(folder, spacing, thickness_spacings):
             if name == "global":
                 out[k]["p_max_20ms_global"] = float(np.max(lowpass(t, p, REGIME_WINDOW_S)))
                 out[k]["p_plateau_global"] = signals["p_plateau_pa"]
+                out[k]["p_impact_20ms_global"] = mean_after(t, p, signals["impact_time_s"],
+                                                            REGIME_WINDOW_S)
     return out
 
 
@@ -185,6 +211,7 @@ def collect_points(campaign, out, thickness_spacings):
                     if state == "finished" else {})
         for k in thickness_spacings:
             row = {"case_id": entry.case_id, "slope_deg": entry.case.scene.slope_deg,
+                   "realization": entry.ensemble_member or 1,
                    "particle_spacing_m": spacing, "sensor_thickness_spacings": k,
                    "sensor_thickness_m": k * spacing, "status": state,
                    "obstacle_height_m": get("obstacle_height_m"),
@@ -217,7 +244,9 @@ def fit_points(points, working_spacing, exponent=None, sensor="global", quantity
                 fits.append({**row, "note": str(err)})
                 continue
             working = good[np.isclose(good["particle_spacing_m"], working_spacing)][column]
-            p_work = float(working.iloc[0]) if not working.empty else float("nan")
+            # the realizations' mean (the fit, least squares over every realization, is
+            # the fit of the means weighted by their counts)
+            p_work = float(working.mean()) if not working.empty else float("nan")
             fitted.append(fit)
             linear_limits.append(linear.limit)
             pairs.append((p_work, fit.limit))
@@ -238,15 +267,49 @@ def fit_points(points, working_spacing, exponent=None, sensor="global", quantity
     return fits, combined, correction
 
 
+def ensemble_rows(points, sensor="global"):
+    """Per (slope, thickness, quantity, spacing): the realizations' n, mean, std and sem
+    [Pa] of QUANTITIES (comparison.formulas.convergence.ensemble_by_spacing), and per
+    (slope, thickness, quantity) the two finest spacings' difference
+    (finest_two_difference). Returns (rows, differences)."""
+    rows, differences = [], []
+    for (slope, k), group in points.groupby(["slope_deg", "sensor_thickness_spacings"]):
+        for quantity in QUANTITIES:
+            column = f"{quantity}_{sensor}_pa"
+            found = ensemble_by_spacing(group["particle_spacing_m"], group[column])
+            key = {"slope_deg": slope, "sensor_thickness_spacings": k, "quantity": quantity}
+            rows += [{**key, **row} for row in found]
+            difference = finest_two_difference(found)
+            if difference:
+                differences.append({**key, **difference})
+    return rows, differences
+
+
+def _difference_line(d, ensembles):
+    finer, coarser = (next(r for r in ensembles if r["slope_deg"] == d["slope_deg"] and
+                           r["sensor_thickness_spacings"] == d["sensor_thickness_spacings"]
+                           and r["quantity"] == d["quantity"] and r["spacing_m"] == spacing)
+                      for spacing in (d["finer_m"], d["coarser_m"]))
+    return (f"{d['slope_deg']:g} deg, L_c = {d['sensor_thickness_spacings']:g} delta, "
+            f"{QUANTITIES[d['quantity']]}: {coarser['spacing_m'] * 1e3:.4g} mm "
+            f"{coarser['mean']:.4g} +- {coarser['sem']:.2g} Pa, {finer['spacing_m'] * 1e3:.4g} "
+            f"mm {finer['mean']:.4g} +- {finer['sem']:.2g} Pa ({finer['realizations']} "
+            f"realization(s); mean +- standard error): the finest two differ by "
+            f"{100 * d['relative_difference']:+.1f} % +- {100 * d['relative_standard_error']:.1f}"
+            f" % ({d['standard_errors_apart']:.2g} standard errors)")
+
+
 def run_convergence(case, slopes, spacings, thickness_spacings, out, obstacle_height=None,
                     overrides=None, workers=1, threads=1, working_spacing=None, exponent=None,
-                    progress=False, report=print):
+                    progress=False, report=print, seeds=1):
     """Run (or resume) the study into out and write its records (module docstring);
     returns the convergence.json dict. case: shipped case name or file; slopes [deg];
     spacings [m]; thickness_spacings: L_c / delta; obstacle_height [m] or None (from the
     pair at the coarsest spacing); overrides: case-file tables merged into the case;
     working_spacing [m] (default the coarsest); exponent: fix p (None: fit it when
-    there are three spacings or more)."""
+    there are three spacings or more); seeds: realizations per spacing and slope (the
+    fits then run over every realization, and convergence_ensemble.csv holds each
+    spacing's mean and standard error)."""
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
     spacings = sorted({float(s) for s in spacings}, reverse=True)
@@ -256,12 +319,12 @@ def run_convergence(case, slopes, spacings, thickness_spacings, out, obstacle_he
     report(machine_line(facts))
     heights = {(d, s): obstacle_height for d in spacings for s in slopes}
     check_spacings(convergence_campaign(case, slopes, spacings, thickness_spacings, heights,
-                                        overrides, workers, threads))
+                                        overrides, workers, threads, seeds))
     notes = []
     if obstacle_height is None:
         first = convergence_campaign(case, slopes, [coarsest], thickness_spacings,
                                      {(coarsest, s): None for s in slopes}, overrides,
-                                     workers, threads)
+                                     workers, threads, seeds)
         report(f"obstacle height from the pair at the coarsest spacing {coarsest * 1e3:g} mm")
         _, table = run_campaign(first, out, workers, threads, progress=progress, report=report)
         found = _obstacle_heights_from(table, first)
@@ -278,7 +341,7 @@ def run_convergence(case, slopes, spacings, thickness_spacings, out, obstacle_he
     else:
         notes.append(f"obstacle height fixed at {obstacle_height * 1e3:g} mm")
     campaign = convergence_campaign(case, slopes, spacings, thickness_spacings,
-                                    heights, overrides, workers, threads)
+                                    heights, overrides, workers, threads, seeds)
     runnable = Campaign(campaign.name, campaign.description, campaign.workers,
                         campaign.threads_per_case,
                         tuple(c for c in campaign.cases
@@ -298,7 +361,10 @@ def run_convergence(case, slopes, spacings, thickness_spacings, out, obstacle_he
     fits = [f for fits_q in fits_by_quantity.values() for f in fits_q]
     write_table(out / "convergence_fits.csv", fits)
     write_table(out / "convergence_limits.csv", combined)
+    ensembles, differences = ensemble_rows(points)
+    write_table(out / "convergence_ensemble.csv", ensembles)
     lines = list(notes)
+    lines += [_difference_line(d, ensembles) for d in differences]
     for c in combined:
         lines.append(f"{c['slope_deg']:g} deg: {QUANTITIES[c['quantity']]} extrapolated to "
                      f"zero spacing "
@@ -332,7 +398,8 @@ def run_convergence(case, slopes, spacings, thickness_spacings, out, obstacle_he
               "spacings_m": spacings, "sensor_thickness_spacings": list(thickness_spacings),
               "working_spacing_m": working_spacing, "exponent": exponent,
               "overrides": overrides or {}, "limits": combined, "fits": fits,
-              "correction": correction, "findings": lines, "machine": facts,
+              "correction": correction, "finest_two": differences, "seeds": int(seeds),
+              "findings": lines, "machine": facts,
               "threads_per_case": threads, "workers": workers}
     write_json(out / "convergence.json", strict_json(result))
     report(f"results folder: {out}")
