@@ -91,6 +91,37 @@ def concentration_gradient(x, z, mass, rho, nbr_start, nbr, fluid_idx, h, spacin
         rho_grad_z[i] = rz
 
 
+@numba.njit(cache=True)
+def surface_normal(x, z, mass, rho, kind, nbr_start, nbr, i, h, period, divergence, kernel,
+                   pair_factor):
+    """sum_j V_j (div r_j - div r_i) grad_i W_ij over the fluid neighbours of particle i
+    (unnormalised, [1/m]). It is the gradient of div r (2 inside, 1 at the surface):
+    unlike grad C, the shift's own direction, it hardly turns with the tangential
+    disorder. pair_factor: as for concentration_gradient."""
+    support = KERNEL_SUPPORT * h
+    nx = 0.0
+    nz = 0.0
+    for q in range(nbr_start[i], nbr_start[i + 1]):
+        j = nbr[q]
+        if kind[j] != 0:
+            continue
+        if pair_factor is not None:
+            f = pair_factor[q]
+            if f == 0.0:
+                continue
+        dx = minimum_image(x[i] - x[j], period)
+        dz = z[i] - z[j]
+        if pair_factor is None:
+            r = math.sqrt(dx * dx + dz * dz)
+            if r >= support:
+                continue
+            f = kernel_f(r, h, kernel)
+        vf = mass[j] / rho[j] * f * (divergence[j] - divergence[i])
+        nx += vf * dx
+        nz += vf * dz
+    return nx, nz
+
+
 @numba.njit(cache=True, parallel=True)
 def shift_displacements(x, z, u, w, mass, rho, kind, nbr_start, nbr, fluid_idx, h, period,
                         coefficient, dt, grad_x, grad_z, divergence, shift_x, shift_z,
@@ -111,31 +142,22 @@ def shift_displacements(x, z, u, w, mass, rho, kind, nbr_start, nbr, fluid_idx, 
         sx = -diffusivity * grad_x[i]
         sz = -diffusivity * grad_z[i]
         near_surface = divergence[i] < SURFACE_DIVERGENCE
-        # the normal is the gradient of div r (2 inside, 1 at the surface): unlike grad C,
-        # the shift's own direction, it hardly turns with the tangential disorder
-        nx = 0.0
-        nz = 0.0
-        for q in range(nbr_start[i], nbr_start[i + 1]):
+        # most particles lie deep inside: find first, from the list alone, whether a
+        # surface particle is within the support, and only then take the normal
+        q = nbr_start[i]
+        while not near_surface and q < nbr_start[i + 1]:
             j = nbr[q]
-            if kind[j] != 0:
-                continue
-            if pair_factor is not None:
-                f = pair_factor[q]
-                if f == 0.0:
-                    continue
-            dx = minimum_image(x[i] - x[j], period)
-            dz = z[i] - z[j]
-            if pair_factor is None:
-                r = math.sqrt(dx * dx + dz * dz)
-                if r >= support:
-                    continue
-                f = kernel_f(r, h, kernel)
-            if divergence[j] < SURFACE_DIVERGENCE:
-                near_surface = True
-            vf = mass[j] / rho[j] * f * (divergence[j] - divergence[i])
-            nx += vf * dx
-            nz += vf * dz
+            if kind[j] == 0 and divergence[j] < SURFACE_DIVERGENCE:
+                if pair_factor is not None:
+                    near_surface = pair_factor[q] != 0.0
+                else:
+                    dx = minimum_image(x[i] - x[j], period)
+                    dz = z[i] - z[j]
+                    near_surface = math.sqrt(dx * dx + dz * dz) < support
+            q += 1
         if near_surface:
+            nx, nz = surface_normal(x, z, mass, rho, kind, nbr_start, nbr, i, h, period,
+                                    divergence, kernel, pair_factor)
             norm = math.sqrt(nx * nx + nz * nz)
             if norm > 0.0:
                 nx /= norm
