@@ -16,7 +16,7 @@ import math
 import numba
 import numpy as np
 
-from .kernel import KERNEL_CUBIC_SPLINE, KERNEL_SUPPORT, kernel_f, kernel_w
+from .kernel import KERNEL_CUBIC_SPLINE, KERNEL_SUPPORT, SWEEP_FASTMATH, kernel_f, kernel_w
 from .neighbours import bin_particles, cell_grid, cell_of, minimum_image, neighbour_column
 from .rheology import herschel_bulkley_viscosity
 
@@ -59,7 +59,7 @@ def equation_of_state(rho, p, fluid_idx, rho0, c):
         p[i] = c2 * (rho[i] - rho0)
 
 
-@numba.njit(cache=True, parallel=True)
+@numba.njit(cache=True, parallel=True, fastmath=SWEEP_FASTMATH)
 def extrapolate_boundary_flow(x, z, u, w, rho, p, kind, normal_x, normal_z, slip,
                               nbr_start, nbr, boundary_idx, h, period, rho0, c, gx, gz,
                               shepard_sum, kernel=KERNEL_CUBIC_SPLINE):
@@ -259,7 +259,7 @@ def mirror_point_flow(x, z, u, w, rho, p, mass, kind, mirror_x, mirror_z, slip, 
         rho[k] = rho0 + p[k] / (c * c)
 
 
-@numba.njit(cache=True, parallel=True)
+@numba.njit(cache=True, parallel=True, fastmath=SWEEP_FASTMATH)
 def strain_rate_and_stress(x, z, u, w, rho, mass, nbr_start, nbr, fluid_idx, h, period,
                            yield_stress, consistency, flow_index, viscosity_max,
                            pair_factor, eps_xx, eps_zz, eps_xz, tau_xx, tau_zz, tau_xz,
@@ -320,7 +320,7 @@ def strain_rate_and_stress(x, z, u, w, rho, mass, nbr_start, nbr, fluid_idx, h, 
         tau_xz[i] = 2.0 * eta * exz
 
 
-@numba.njit(cache=True, parallel=True)
+@numba.njit(cache=True, parallel=True, fastmath=SWEEP_FASTMATH)
 def extrapolate_boundary_stress(x, z, kind, nbr_start, nbr, boundary_idx, h, period,
                                 shepard_sum, tau_xx, tau_zz, tau_xz, viscosity,
                                 kernel=KERNEL_CUBIC_SPLINE):
@@ -386,7 +386,7 @@ def wall_repulsion(dx, dz, r2, repulsion_radius, repulsion_strength):
     return 0.0, 0.0
 
 
-@numba.njit(cache=True, parallel=True)
+@numba.njit(cache=True, parallel=True, fastmath=SWEEP_FASTMATH)
 def momentum_and_continuity(x, z, u, w, rho, p, mass, kind, nbr_start, nbr, fluid_idx, h,
                             period, rho0, c, gx, gz, density_diffusion, artificial_viscosity,
                             pair_factor, tau_xx, tau_zz, tau_xz, viscosity, viscous_laplacian,
@@ -597,7 +597,7 @@ def renormalised_density_gradient(x, z, rho, mass, kind, nbr_start, nbr, fluid_i
             grad_rho_z[i] = 0.0
 
 
-@numba.njit(cache=True, parallel=True)
+@numba.njit(cache=True, parallel=True, fastmath=SWEEP_FASTMATH)
 def filter_density(x, z, rho, mass, kind, nbr_start, nbr, fluid_idx, h, period, rho0, c,
                    gx, gz, shepard, scratch, kernel=KERNEL_CUBIC_SPLINE):
     """Density filter of the fluid: Shepard (shepard=True) or plain mean over 2 h.

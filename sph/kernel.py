@@ -17,6 +17,11 @@ import math
 import numba
 
 KERNEL_SUPPORT = 2.0  # support radius in smoothing lengths (both kernels)
+# LLVM's floating-point licences for the pair sweeps: fused multiply-adds, reciprocals and
+# reordered sums (so the per-particle sums vectorise), but no assumption that values are
+# finite, so a non-finite value still reaches the integrator's checks. The sums then
+# differ from strict IEEE order at round-off (1.1 x the benchmark's step, measured)
+SWEEP_FASTMATH = {"contract", "arcp", "reassoc", "nsz"}
 KERNEL_CUBIC_SPLINE, KERNEL_WENDLAND_C2 = 0, 1
 KERNEL_KINDS = {"cubic-spline": KERNEL_CUBIC_SPLINE, "wendland-c2": KERNEL_WENDLAND_C2}
 

@@ -13,6 +13,7 @@ the sums agree with it to round-off (tests/sph/test_laplacian_momentum.py).
 import numba
 
 from .interactions import FLUID, NO_SLIP, tensile_pressure_term, wall_repulsion
+from .kernel import SWEEP_FASTMATH
 from .neighbours import minimum_image
 
 
@@ -26,7 +27,7 @@ def reciprocal_densities(rho, p, inv_rho, pressure_term):
         pressure_term[i] = p[i] * inv * inv
 
 
-@numba.njit(cache=True, parallel=True)
+@numba.njit(cache=True, parallel=True, fastmath=SWEEP_FASTMATH)
 def laplacian_momentum_and_continuity(x, z, u, w, rho, inv_rho, pressure_term, mass, kind,
                                       nbr_start, nbr, fluid_idx, h, period, rho0, c, gx, gz,
                                       density_diffusion, pair_factor, viscosity,

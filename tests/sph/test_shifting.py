@@ -196,7 +196,7 @@ def test_shifting_period_shifts_at_multiples_of_its_nominal_acoustic_steps(perio
     assert sum(shifted) == (60 if period == 1 else pytest.approx(60 / period, abs=2))
 
 
-def test_the_rates_pair_factors_give_the_same_shift_bitwise():
+def test_the_rates_pair_factors_give_the_same_shift_to_round_off():
     # the step's shift reads F_ij from the rates' strain-rate pass (positions unchanged
     # since): it must be the very same shift as evaluating the kernel again
     from sph.interactions import strain_rate_and_stress
@@ -228,4 +228,10 @@ def test_the_rates_pair_factors_give_the_same_shift_bitwise():
                             gx, gz, div, sx, sz, pair_factor=factors)
         results.append(np.concatenate([gx, gz, div, rgx, rgz, sx, sz]))
     assert np.any(results[0] != 0.0)
-    assert np.array_equal(results[0], results[1])
+    # the rates' pass evaluates F with the sweeps' fastmath licences (fused multiply-adds,
+    # sph.kernel.SWEEP_FASTMATH), the shift's own evaluation without: equal to round-off
+    for field in range(7):
+        part = slice(field * m, (field + 1) * m)
+        scale = np.max(np.abs(results[0][part]))
+        assert np.allclose(results[1][part], results[0][part], rtol=0.0,
+                           atol=1e-12 * scale), field
