@@ -71,8 +71,9 @@ end_time_s = 1.0
     assert max(means) < 1.5 * creep, (means, creep)
     # creeping, not accelerating: from rest the creep settles within about 0.4 s (the mean
     # rose 7 % from 0.1 to 0.4 s and then held, with the sweeps' fastmath sums), so the
-    # second half of the run must not speed up
-    assert means[-1] <= 1.05 * means[4], means
+    # start-up is left out and the second half of the run is held to the same growth rate
+    # as before (5 % over 0.9 s, so 2.8 % over its last 0.5 s)
+    assert means[-1] <= (1.0 + 0.05 * 0.5 / 0.9) * means[4], means
 
 
 def test_layer_on_a_free_slip_bed_accelerates_as_a_plug():
