@@ -53,6 +53,8 @@ def cmd_convergence(args):
     if any(s <= 0 for s in spacings):
         raise CaseError(f"--spacings {args.spacings!r}: allowed: spacings > 0 m")
     thicknesses = _numbers(args.sensor_thickness, "--sensor-thickness")
+    if args.seeds < 1:
+        raise CaseError(f"--seeds {args.seeds}: allowed: a whole number >= 1")
     if args.slope:
         slopes = _numbers(args.slope, "--slope")
     else:

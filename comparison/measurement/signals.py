@@ -217,3 +217,17 @@ def moving_average(values, window):
     lo = np.maximum(idx - half, 0)
     hi = np.minimum(idx + half + 1, values.size)
     return (cumsum[hi] - cumsum[lo]) / (hi - lo)
+
+
+def mean_after(time_s, pressure_pa, start_s, duration_s):
+    """Mean [Pa] of the recorded pressure over the samples in (start_s, start_s +
+    duration_s] [s]: the impulse per unit area over that window divided by its length,
+    exactly so when each sample is the time mean of its sample interval (the wall boxes,
+    cases.sensors.BoxSensor(time_average=True)), each stamped at its interval's end.
+    NaN without a start or without samples in the window."""
+    time_s = np.asarray(time_s, dtype=float)
+    if not math.isfinite(start_s):
+        return float("nan")
+    window = (time_s > start_s) & (time_s <= start_s + duration_s + 1e-12)
+    return float(np.mean(np.asarray(pressure_pa, dtype=float)[window])) if window.any() \
+        else float("nan")

@@ -161,7 +161,7 @@ def test_combine_counts_the_order_choice():
 
 
 def test_mean_after_impact_is_the_impulse_over_the_window():
-    from comparison.runs.studies.convergence import mean_after
+    from comparison.measurement.signals import mean_after
 
     # interval means of p(t) = 1000 t [Pa] over 2 ms intervals stamped at their ends: their
     # mean over (0.1, 0.12] is the exact integral of p over that window / 20 ms

@@ -46,7 +46,7 @@ from cases.flume_sensors import wall_sensor_name
 from comparison.formulas.convergence import (QUANTITIES, combine_limits, ensemble_by_spacing,
                                              finest_two_difference, fit_correction, fit_limit)
 from comparison.measurement.machine import machine_facts, machine_line
-from comparison.measurement.signals import REGIME_WINDOW_S, lowpass, pressure_signals
+from comparison.measurement.signals import REGIME_WINDOW_S, lowpass, mean_after, pressure_signals
 from comparison.runs.campaign import case_folder, case_state, run_campaign
 from comparison.runs.studies.common import strict_json, write_json, write_table
 from sph.particles import build_particles
@@ -140,20 +140,6 @@ def check_spacings(campaign):
     if problems:
         raise CaseError("--spacings: " + "; ".join(problems) + " (a/b is accepted: "
                         "0.0025/1.5 is 1.667 mm exactly)")
-
-
-def mean_after(time_s, pressure_pa, start_s, duration_s):
-    """Mean [Pa] of the recorded pressure over the samples in (start_s, start_s +
-    duration_s] [s]: the impulse per unit area over that window divided by its length,
-    exactly so when each sample is the time mean of its sample interval (the wall boxes,
-    cases.sensors.BoxSensor(time_average=True)), each stamped at its interval's end.
-    NaN without a start or without samples in the window."""
-    time_s = np.asarray(time_s, dtype=float)
-    if not math.isfinite(start_s):
-        return float("nan")
-    window = (time_s > start_s) & (time_s <= start_s + duration_s + 1e-12)
-    return float(np.mean(np.asarray(pressure_pa, dtype=float)[window])) if window.any() \
-        else float("nan")
 
 
 def measure_case(folder, spacing, thickness_spacings):
