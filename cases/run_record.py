@@ -17,7 +17,7 @@ from .results import atomic_write_json
 RUN_RECORD_FILE = "run.json"
 RUN_RECORD_VERSION = 1
 SOLVERS = ("sph", "dem")
-FINISHED_STATUSES = ("finished", "steady", "plateau")
+FINISHED_STATUSES = ("finished", "steady", "plateau", "peak-passed")
 # spellings of records written before the schema, read as today's
 _LEGACY_KEYS = {"grain_diameter_m": "particle_spacing_m", "fluid_particles_final": "particles"}
 
@@ -29,7 +29,8 @@ class RunRecordError(ValueError):
 @dataclass(frozen=True, kw_only=True)
 class RunRecord:
     """One run's record. solver: "sph" or "dem"; status: "finished", "steady",
-    "plateau" (stopped by its rule) or "failed"; reason: why it ended; particle_spacing_m
+    "plateau" (stopped by its rule), "peak-passed" (a finite release stopped once its
+    peak had passed, dem_bridge.stop) or "failed"; reason: why it ended; particle_spacing_m
     [m]; sensor_thicknesses_m [m]; simulated_time_s [s]; steps; wall_time_s [s] of the
     whole run (all legs of a resumed run); particle_steps (None where not counted);
     particle_steps_per_s; particles (count at the end); facts: solver-specific."""

@@ -207,13 +207,14 @@ def check_ranks(case, ranks):
 
 
 def flow_deck(case, reservoir_grain_count, files=FlowFiles(), ranks=None, front_state=None,
-              from_state=None):
+              from_state=None, peak_stop=None):
     """The flow deck of a grain-flume case (text).
 
     reservoir_grain_count: grains in reservoir_region after settling (the
     steady mode keeps it); ranks: MPI ranks across the width (None: dem.ranks).
     front_state, from_state: saving the state at the front, starting from a saved
-    state (dem.dimension = 2 only: dem_bridge.plane.flow_deck).
+    state; peak_stop: leaving once the avalanche's peak has passed (dem.dimension = 2
+    only: dem_bridge.plane.flow_deck).
     """
     mode = mode_of(case)
     _check_paths(files)
@@ -221,10 +222,11 @@ def flow_deck(case, reservoir_grain_count, files=FlowFiles(), ranks=None, front_
     check_ranks(case, ranks)
     if case.dem.dimension == 2:
         return plane.flow_deck(case, files, ranks, front_state=front_state,
-                               from_state=from_state)
-    if front_state is not None or from_state is not None:
-        raise ValueError(f"case {case.name!r}: saving or starting from a flow state needs "
-                         f"dem.dimension = 2 (this case: {case.dem.dimension})")
+                               from_state=from_state, peak_stop=peak_stop)
+    if front_state is not None or from_state is not None or peak_stop is not None:
+        raise ValueError(f"case {case.name!r}: saving or starting from a flow state, or a "
+                         f"stop once the peak has passed, needs dem.dimension = 2 (this "
+                         f"case: {case.dem.dimension})")
     seeds = _seeds(case)[len(size_classes(case.material)) + 2:]
     schedule = flow_schedule(case)
     scene = case.scene

@@ -59,6 +59,7 @@ from .readers import read_ave_time, read_dump, read_obstacle_force
 from .runner import LiggghtsError, find_liggghts, run_liggghts
 from .width import flow_width
 from . import plane
+from .stop import peak_passed
 
 CACHE_ENV = "FLUME_DEM_SETTLE_CACHE"
 STATE_AT_FRONT = "state_at_front.restart"   # in the run folder
@@ -274,9 +275,11 @@ def _link(target, link):
         shutil.copyfile(target, link)
 
 
-def _write_flow_inputs(case, work, settled, ranks, front_state=None, from_state=None):
+def _write_flow_inputs(case, work, settled, ranks, front_state=None, from_state=None,
+                       peak_stop=None):
     """The flow deck and its inputs in `work`; returns the FlowFiles used. front_state,
-    from_state (2D only): plane.flow_deck's; from_state is the saved restart's path."""
+    from_state, peak_stop (2D only): plane.flow_deck's; from_state is the saved restart's
+    path."""
     files = FlowFiles(dump_pattern="../dumps/grains_*.txt", vtk_pattern="../dumps/vtk/grains_*.vtk",
                       bed_dump="../dumps/bed_grains.txt")
     (work / "meshes").mkdir(parents=True, exist_ok=True)
@@ -300,7 +303,7 @@ def _write_flow_inputs(case, work, settled, ranks, front_state=None, from_state=
         (work / files.bed_include).write_text(bed_include_text(chute, case.material))
     (work / "in.flow").write_text(flow_deck(
         case, settled.reservoir_grain_count, files, ranks, front_state=front_state,
-        from_state=START_STATE_LINK if from_state is not None else None))
+        from_state=START_STATE_LINK if from_state is not None else None, peak_stop=peak_stop))
     return files
 
 
@@ -335,7 +338,8 @@ def _copy_earlier_records(earlier_folder, results, state_step):
 
 
 def run_grain_flume(case, out_dir, ranks=None, cache_dir=None, timeout_s=None,
-                    write_snapshots=True, save_state_at_front_m=None, start_from=None):
+                    write_snapshots=True, save_state_at_front_m=None, start_from=None,
+                    peak_stop=None):
     """Settle (cached) and run the flow of a grain-flume case into ResultsFolder(out_dir).
 
     ranks: MPI ranks of the flow run across the slab width (None: case.dem.ranks);
@@ -345,15 +349,23 @@ def run_grain_flume(case, out_dir, ranks=None, cache_dir=None, timeout_s=None,
     [m]: write out_dir/STATE_AT_FRONT (and its STATE_FACTS) when the front first
     reaches that x, checked every sample interval (GrainFlumeRun.saved_state: None if
     it never did); start_from: such a state of a run of the same flume without the
-    obstacle: this run (with the obstacle) starts from it. Returns a GrainFlumeRun.
+    obstacle: this run (with the obstacle) starts from it; peak_stop: a
+    dem_bridge.stop.PeakStop of a finite release: the run leaves once its peak has
+    passed (the record's flow_steps are then the steps it ran, `peak_stop` says why).
+    Returns a GrainFlumeRun.
     """
     started = time.perf_counter()
     mode = mode_of(case)
     if case.dem.dimension == 2:
         plane.check_plane_case(case)  # before any work
-    elif save_state_at_front_m is not None or start_from is not None:
-        raise CaseError(f"case {case.name!r}: saving or starting from a flow state needs "
-                        f"dem.dimension = 2 (this case: {case.dem.dimension})")
+    elif save_state_at_front_m is not None or start_from is not None or peak_stop is not None:
+        raise CaseError(f"case {case.name!r}: saving or starting from a flow state, or a "
+                        f"stop once the peak has passed, needs dem.dimension = 2 (this "
+                        f"case: {case.dem.dimension})")
+    if peak_stop is not None and mode != "avalanche":
+        raise CaseError(f"case {case.name!r}: a stop once the peak has passed needs "
+                        f"scene.reservoir_mode = 'finite' (this case: "
+                        f"{case.scene.reservoir_mode!r})")
     if start_from is not None and case.scene.obstacle_height is None:
         raise CaseError(f"case {case.name!r}: start_from continues a run with its obstacle "
                         f"added; this case has no scene.obstacle_height_m")
@@ -389,7 +401,7 @@ def run_grain_flume(case, out_dir, ranks=None, cache_dir=None, timeout_s=None,
         earlier_grains = _copy_earlier_records(Path(start_from).parent, results,
                                                started_from["step"])
     files = _write_flow_inputs(case, work, settled, ranks, front_state=front_state,
-                               from_state=start_from)
+                               from_state=start_from, peak_stop=peak_stop)
     for stale in (work / files.force_file, work / files.grains_file):
         if stale.exists():
             stale.unlink()
@@ -405,6 +417,14 @@ def run_grain_flume(case, out_dir, ranks=None, cache_dir=None, timeout_s=None,
                            "front_x_asked_m": float(save_state_at_front_m)}
             results.write_json(STATE_FACTS, state_facts)
             saved_state = results.path / STATE_AT_FRONT
+    flow_steps, stopped = schedule.total_steps, None
+    if peak_stop is not None:
+        passed = peak_passed(flow.screen_path.read_text(errors="replace"))
+        stopped = {**peak_stop.record(), "stopped": passed is not None}
+        if passed is not None:
+            flow_steps = passed[0]
+            stopped.update({"step": passed[0], "time_s": passed[0] * dt,
+                            "peak_mean": passed[1], "mean_at_stop": passed[2]})
     force_csv = None
     obstacle = solid_rectangle(case, "obstacle")
     if obstacle is not None:
@@ -453,7 +473,8 @@ def run_grain_flume(case, out_dir, ranks=None, cache_dir=None, timeout_s=None,
     record = {
         "mode": mode, "ranks": ranks, "time_step_s": dt, "dimension": case.dem.dimension,
         "slab_width_m": case.dem.slab_width, "flow_width_m": flow_width(case),
-        "flow_steps": schedule.total_steps, "sample_steps": schedule.sample_steps,
+        "flow_steps": flow_steps, "end_steps": schedule.total_steps,
+        "peak_stop": stopped, "sample_steps": schedule.sample_steps,
         "snapshot_steps": schedule.snapshot_steps,
         "refill_steps": (schedule.refill_steps if mode == "steady" and case.dem.dimension == 3
                          else None),

@@ -68,6 +68,7 @@ from .contact import bed_atom_type, size_classes, time_step
 from .deck_text import (DUMP_FIELDS, contact_lines, flow_schedule, header_lines, number,
                         integration_lines, plane_walls, settle_tail, steps_for)
 from .geometry import bed_grain_positions, floor_z, max_radius
+from .stop import peak_stop_lines
 
 BOX_HALF_WIDTH_DIAMETERS = 1.0   # box y extent either side of the plane [d]
 FIXED_DENSITY_FACTOR = 1.0e6     # fixed grains: m_eff of a contact = the moving grain's mass
@@ -489,7 +490,7 @@ def obstacle_force_lines(case, obstacle, sample_steps, force_file):
     ]
 
 
-def flow_deck(case, files, ranks=1, front_state=None, from_state=None):
+def flow_deck(case, files, ranks=1, front_state=None, from_state=None, peak_stop=None):
     """The flow deck of a 2D grain flume (text): from the settled restart, the chute's bed,
     gate and obstacle grains from files.bed_include, gravity tilted by the slope, the
     avalanche released at once (the gate has no closed part to open: the fill's closed
@@ -501,6 +502,8 @@ def flow_deck(case, files, ranks=1, front_state=None, from_state=None):
     deck starts from it instead of the settled reservoir, files.bed_include then holds
     the obstacle's grains only (the restart has the bed and the gate), and it runs up to
     the same end step as a run from t = 0.
+    peak_stop: a dem_bridge.stop.PeakStop: an avalanche run leaves once it holds (a
+    steady flow has no peak to pass: refused).
     """
     from .geometry import flow_box
 
@@ -560,8 +563,18 @@ def flow_deck(case, files, ranks=1, front_state=None, from_state=None):
         ]
     if front_state is not None:
         lines += front_state_lines(front_state, schedule.total_steps)
+    if steady and peak_stop is not None:
+        raise ValueError(f"case {case.name!r}: a stop once the peak has passed needs a finite "
+                         f"release (scene.reservoir_mode = 'finite'); this case's is "
+                         f"{scene.reservoir_mode!r}")
     if steady:
         lines += recirculation_lines(case, schedule.total_steps)
+    elif peak_stop is not None:
+        if peak_stop.quantity == "wall_force" and obstacle is None:
+            raise ValueError(f"case {case.name!r}: a stop on the wall force needs an obstacle "
+                             f"(scene.obstacle_height_m)")
+        lines += peak_stop_lines(peak_stop, case, schedule.sample_steps, schedule.total_steps,
+                                 schedule.time_step_s)
     elif from_state is not None or front_state is not None:
         lines.append(f"run {schedule.total_steps} upto")
     else:

@@ -130,11 +130,11 @@ def _options_for(case, args):
                         f"flume validate film / dambreak / collapse)")
     if case.solver == "dem":
         not_for = {"--spacing": args.spacing, "--impact-sound-speed": args.impact_sound_speed,
-                   "--threads": args.threads, "--resume": args.resume or None}
+                   "--threads": args.threads}
         why = ("a grain case (material.kind = 'grain', run by LIGGGHTS; its "
                "resolution is the grain diameter); allowed for grains: --ranks, --slope, "
                "--end-time, --seed(s), --obstacle-height, --restart-upstream (2D), "
-               "--full-obstacle-run")
+               "--full-obstacle-run, --resume (reuses the pair's finished runs)")
     else:
         not_for = {"--ranks": args.ranks}
         why = ("a mud case (material.kind = 'fluid', run by SPH); allowed for mud: --threads "
@@ -184,6 +184,16 @@ def _check_results_folder(case, out, args):
         raise CaseError("--resume and --overwrite: allowed: one of them (--resume continues "
                         "the runs in the folder, --overwrite moves them aside)")
     holds = out.is_dir() and any(out.iterdir())
+    if args.resume and case.solver != "sph":
+        # a LIGGGHTS run keeps no checkpoint: a resumed grain pair reuses its finished runs
+        from cases.run_record import RUN_RECORD_FILE
+        folders = [out / f"seed_{k}" for k in range(1, args.seeds + 1)] if args.seeds else [out]
+        records = [f / run / RUN_RECORD_FILE for f in folders for run in ("undisturbed", "obstacle")]
+        if not any(path.exists() for path in records):
+            raise CaseError(f"--resume: no finished grain run in {out} (looked for "
+                            f"{records[0]} and {records[1]}); allowed: a results folder of an "
+                            f"interrupted pair of this case; for a fresh run leave --resume out")
+        return
     if args.resume:
         folders = [out / f"seed_{k}" for k in range(1, args.seeds + 1)] if args.seeds else [out]
         checkpoints = [(f / run / "checkpoint.npz", run) for f in folders
@@ -512,7 +522,8 @@ def build_parser():
     run.add_argument("--out", help="results folder")
     run.add_argument("--allow-coarse", action="store_true")
     run.add_argument("--resume", action="store_true", help="continue each run of the pair from "
-                     "its checkpoint in the results folder (a killed run, or a longer end time)")
+                     "its checkpoint in the results folder (a killed run, or a longer end time); "
+                     "grains: reuse the runs of the pair that finished, run the others afresh")
     run.add_argument("--blow-up-retries", type=_retry_count, metavar="N",
                      help="mud: a run that blows up goes back to its last checkpoint with "
                      "half the time-step factor, at most N times (default 2; 0: fail at once)")

@@ -12,11 +12,17 @@ Conventions, stated once:
 - P_max: maximum of the filtered signal over the run;
 - undisturbed h and u: means of the probe's thickness and velocity over the
   quasi-steady body: the samples after the front has passed the probe whose
-  thickness lies within STEADY_TOLERANCE of the final window's mean;
+  thickness lies within STEADY_TOLERANCE of the final window's mean; for a finite
+  release (scene.reservoir_mode = "finite", the avalanche) at the time of maximum
+  thickness t_max instead (the study's choice, physics.md section 4): the samples
+  within AVALANCHE_WINDOW_S / 2 of the time whose AVALANCHE_WINDOW_S mean thickness
+  is largest (thickest_window);
 - front velocity: (obstacle position - gate) / arrival time at the obstacle;
 - dead-zone length: distance upstream of the wall face over which the
   time-averaged thickness with the obstacle exceeds the undisturbed one by more
-  than one particle spacing (grain diameter);
+  than one particle spacing (grain diameter), both free surfaces averaged over the
+  final quarter of each run, or for a finite release over the undisturbed run's
+  window around t_max (the wall's zone of influence on the body as it passes);
 - dead zone at rest: the speeds of the last snapshot's particles inside the dead-zone
   wedge against u (measurement.dead_zone_rest), with the regularisation's creep speed
   beside them for the mud;
@@ -46,6 +52,8 @@ from comparison.measurement.signals import (IMPACT_THRESHOLD_PA, LOWPASS_WINDOW_
                                             regime_window)
 
 STEADY_TOLERANCE = 0.05
+# an avalanche's undisturbed flow is read over this window centred on t_max [s]
+AVALANCHE_WINDOW_S = 0.1
 # the undisturbed run must record this long after the front's arrival for h to be the
 # body's, not the head's (an inflow run capped 0.05 s after arrival gave h = 10 mm for 20)
 MIN_STEADY_SPAN_S = 0.1
@@ -69,6 +77,27 @@ def quasi_steady_window(time_s, thickness, start_s, tolerance=STEADY_TOLERANCE,
     final = after & (time_s >= time_s[-1] - final_fraction * (time_s[-1] - start_s))
     reference = thickness[final].mean()
     return after & (np.abs(thickness - reference) <= tolerance * abs(reference))
+
+
+def thickest_window(time_s, thickness, start_s, window_s=AVALANCHE_WINDOW_S):
+    """(mask, t_max [s]): the samples within window_s / 2 of t_max, the sample time after
+    start_s [s] whose mean thickness over the window_s [s] centred on it is largest
+    (the window's mean, so that one grain-scale fluctuation does not choose t_max).
+    Candidates are the samples whose whole window lies in the record after start_s, or
+    every sample after start_s when none does. (no sample, NaN) when none follows start_s."""
+    time_s = np.asarray(time_s, dtype=float)
+    thickness = np.asarray(thickness, dtype=float)
+    after = time_s >= start_s
+    if not after.any():
+        return after, float("nan")
+    half, eps = 0.5 * window_s, 1e-9
+    near = np.abs(time_s[:, None] - time_s[None, :]) <= half + eps
+    near &= after[None, :]
+    means = np.where(near, thickness[None, :], 0.0).sum(axis=1) / np.maximum(near.sum(axis=1), 1)
+    whole = after & (time_s - half >= start_s - eps) & (time_s + half <= time_s[-1] + eps)
+    candidates = np.flatnonzero(whole if whole.any() else after)
+    t_max = float(time_s[candidates[np.argmax(means[candidates])]])
+    return after & (np.abs(time_s - t_max) <= half + eps), t_max
 
 
 def dead_zone_length(grid_x, thickness_with, thickness_without, wall_x, threshold_m):
@@ -115,12 +144,19 @@ def _series(folder, name):
     return pd.read_csv(path) if path.exists() else None
 
 
-def _free_surface_mean(folder, final_fraction=0.25):
+def _free_surface_mean(folder, final_fraction=0.25, window_s=None):
+    """(column indices, mean thickness of each column [m]) over the final_fraction of the
+    record, or over the samples within window_s = [start, end] [s] when given."""
     frame = _series(folder, "free_surface")
     if frame is None or frame.empty:
         return None, None
     t = frame["time_s"].to_numpy()
-    final = t >= t[-1] - final_fraction * (t[-1] - t[0])
+    if window_s is not None:
+        final = (t >= window_s[0] - 1e-9) & (t <= window_s[1] + 1e-9)
+        if not final.any():
+            return None, None
+    else:
+        final = t >= t[-1] - final_fraction * (t[-1] - t[0])
     columns = [c for c in frame.columns if c.startswith("thickness_")]
     return np.array([int(c.split("_")[1]) for c in columns]), frame.loc[final, columns].mean().to_numpy()
 
@@ -137,18 +173,28 @@ def undisturbed_flow(folder, case):
         if arrival > 0 else float("nan")
     tp = probe["time_s"].to_numpy()
     thickness = probe["thickness_m"].to_numpy()
-    window = quasi_steady_window(tp, thickness, arrival if math.isfinite(arrival) else tp[-1])
+    start = arrival if math.isfinite(arrival) else (tp[-1] if tp.size else 0.0)
+    avalanche = scene.reservoir_mode == "finite"
+    if avalanche:
+        window, t_max = thickest_window(tp, thickness, start)
+        rule = {"measured_at": "time of maximum thickness", "thickness_maximum_time_s": t_max,
+                "avalanche_window_s": AVALANCHE_WINDOW_S,
+                # no sample half a window after t_max: the thickness may still be growing
+                "thickness_maximum_at_record_end": bool(
+                    tp.size and t_max + 0.5 * AVALANCHE_WINDOW_S > tp[-1] + 1e-9)}
+    else:
+        window = quasi_steady_window(tp, thickness, start)
+        rule = {"measured_at": "quasi-steady window", "steady_tolerance": STEADY_TOLERANCE}
     end = float(tp[-1]) if tp.size else float("nan")
     if not window.any():
         return {"flow_thickness_m": float("nan"), "depth_averaged_velocity_m_s": float("nan"),
                 "front_velocity_m_s": front_velocity, "arrival_time_s": arrival,
-                "record_end_s": end, "steady_window_s": [float("nan"), float("nan")]}
+                "record_end_s": end, "steady_window_s": [float("nan"), float("nan")], **rule}
     out = {"flow_thickness_m": float(thickness[window].mean()),
            "depth_averaged_velocity_m_s": float(probe["u_m_s"].to_numpy()[window].mean()),
            "front_velocity_m_s": front_velocity, "arrival_time_s": arrival,
            "record_end_s": end,
-           "steady_window_s": [float(tp[window][0]), float(tp[window][-1])],
-           "steady_tolerance": STEADY_TOLERANCE}
+           "steady_window_s": [float(tp[window][0]), float(tp[window][-1])], **rule}
     if "volume_fraction" in probe:  # grains: depth-averaged volume fraction at the probe
         out["volume_fraction"] = float(probe["volume_fraction"].to_numpy()[window].mean())
     return out
@@ -224,7 +270,9 @@ def summarize_flume(folder, undisturbed=None, undisturbed_folder=None):
     if scene.obstacle_height is not None:
         summary.update(_wall_measurements(folder, case, run, spacing, u))
         if undisturbed_folder is not None:
-            summary.update(_dead_zone(folder, undisturbed_folder, scene, spacing))
+            # an avalanche's body is read as it passes, in the undisturbed run's window
+            summary.update(_dead_zone(folder, undisturbed_folder, scene, spacing,
+                                      window if scene.reservoir_mode == "finite" else None))
             summary.update(dead_zone_rest(
                 folder, scene.obstacle_position, scene.obstacle_height,
                 summary.get("dead_zone_length_m", float("nan")), u, scene.slope_deg,
@@ -305,9 +353,9 @@ def _wall_measurements(folder, case, run, spacing, velocity):
     return out
 
 
-def _dead_zone(folder, undisturbed_folder, scene, spacing):
-    index, with_obstacle = _free_surface_mean(folder)
-    index0, without = _free_surface_mean(undisturbed_folder)
+def _dead_zone(folder, undisturbed_folder, scene, spacing, window_s=None):
+    index, with_obstacle = _free_surface_mean(folder, window_s=window_s)
+    index0, without = _free_surface_mean(undisturbed_folder, window_s=window_s)
     if with_obstacle is None or without is None:
         return {}
     n = min(with_obstacle.size, without.size)

@@ -73,13 +73,23 @@ def write_common_records(case, grain_run):
     results.flush_series()
     flow = record["flow"]
     started = record.get("started_from")
+    facts = {"started_from": started} if started else {}
+    status, reason = "finished", "reached end_time"
+    stop = record.get("peak_stop")
+    if stop:
+        facts["stop_rule"] = stop
+        if stop.get("stopped"):
+            status = "peak-passed"
+            reason = (f"peak passed: the {stop['quantity']} mean over {stop['mean_s']:g} s "
+                      f"stayed below {stop['fraction']:g} of its peak for {stop['hold_s']:g} s, "
+                      f"stopped at {stop['time_s']:.4g} s")
     write_run_record(results.path, RunRecord(
-        solver="dem", status="finished", reason="reached end_time",
+        solver="dem", status=status, reason=reason,
         particle_spacing_m=d, sensor_thicknesses_m=(d,),
         simulated_time_s=record["flow_steps"] * record["time_step_s"],
         steps=record["flow_steps"] - (started["step"] if started else 0),
         wall_time_s=record["total_wall_time_s"],
         particle_steps_per_s=flow["atom_steps_per_second"],
         particles=record["settled"]["grain_count"],
-        facts={"started_from": started} if started else {}))
+        facts=facts))
     return results.path

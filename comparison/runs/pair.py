@@ -22,6 +22,7 @@ from cases import CaseError, load_case
 from cases.results import atomic_write_json
 from cases.run_record import RUN_RECORD_FILE
 
+from dem_bridge.stop import PeakStop
 from comparison.measurement.flume import steady_span_problem, summarize_flume, undisturbed_flow
 from comparison.measurement.signals import thickness_plateau_rule, wall_plateau_rule
 
@@ -30,11 +31,21 @@ RESTART_UPSTREAM_M = 0.2
 SOLVER_DEFAULT = "solver default"  # restart_upstream_m: the solver's declared distance
 
 
-def stop_rule_for(solver, case, stop_on_plateau=True):
+def stop_rule_for(solver, case, stop_on_plateau=True, not_before_s=0.0):
     """The stop rule the pair hands a run of case (None: to its end time): the wall
     plateau with an obstacle, the flow thickness's without, for a solver that stops on a
-    rule."""
-    if not (stop_on_plateau and solver.capabilities.stops_on_rule):
+    rule; for a finite release (the avalanche) and a solver that stops after a peak, a
+    dem_bridge.stop.PeakStop on the grains at the obstacle position without the
+    obstacle, on the wall force with it, not before not_before_s [s] of flow (the end of
+    the undisturbed run's window around its time of maximum thickness, over which the
+    dead zone is read)."""
+    if not stop_on_plateau:
+        return None
+    if case.scene.reservoir_mode == "finite" and solver.capabilities.stops_after_peak:
+        if case.scene.obstacle_height is None:
+            return PeakStop("column_grains")
+        return PeakStop("wall_force", earliest_s=float(not_before_s))
+    if not solver.capabilities.stops_on_rule:
         return None
     spacing = case.sph.particle_spacing if case.sph is not None else \
         case.material.mean_diameter
@@ -91,8 +102,10 @@ def run_pair(case, out_dir, solver, obstacle_height=None,
         obstacle_height = max(1, round(obstacle_height / step)) * step
     with_obstacle = case.with_scene(obstacle_height=float(obstacle_height))
     obstacle_dir = out / "obstacle"
+    window = (flow or {}).get("steady_window_s") or [0.0, 0.0]
+    not_before = float(window[1]) if math.isfinite(window[1]) else 0.0
     solver.run(with_obstacle, obstacle_dir,
-               stop_rule=stop_rule_for(solver, with_obstacle, stop_on_plateau),
+               stop_rule=stop_rule_for(solver, with_obstacle, stop_on_plateau, not_before),
                **({"start_from": state} if state else {}))
     return summarize_pair(out, requested)
 

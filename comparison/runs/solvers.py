@@ -16,6 +16,7 @@ from cases.results import atomic_write_text
 from cases.run_record import RunRecordError, read_run_record
 from dem_bridge import flume as grain_flume
 from dem_bridge.flume import run_grain_flume
+from dem_bridge.stop import PeakStop
 from sph.flume_run import STATE_AT_FRONT, run_flume
 
 from comparison.runs.grain_records import write_common_records
@@ -28,10 +29,13 @@ class Capabilities:
     stops_on_rule: end a run when a handed stop rule holds; switches_sound_speed: an
     impact's speed of sound (sph.impact_sound_speed_m_s); seeds_realization: runs of one
     case differing by a seed; restart_upstream_m [m]: how far upstream of the obstacle
-    face the pair saves this solver's state by default (None: the pair's own default)."""
+    face the pair saves this solver's state by default (None: the pair's own default);
+    stops_after_peak: end a finite release's run once its peak has passed (a handed
+    dem_bridge.stop.PeakStop; 2D grains)."""
 
     restarts_from_state: bool = False
     stops_on_rule: bool = False
+    stops_after_peak: bool = False
     switches_sound_speed: bool = False
     seeds_realization: bool = False
     restart_upstream_m: float | None = None
@@ -159,7 +163,7 @@ class GrainSolver:
     @property
     def capabilities(self):
         return Capabilities(seeds_realization=True, restarts_from_state=self.restart,
-                            restart_upstream_m=GRAIN_RESTART_UPSTREAM_M)
+                            restart_upstream_m=GRAIN_RESTART_UPSTREAM_M, stops_after_peak=True)
 
     @staticmethod
     def saved_state(folder):
@@ -179,6 +183,8 @@ class GrainSolver:
             options["save_state_at_front_m"] = save
         if start_from is not None:
             options["start_from"] = start_from
+        if isinstance(stop_rule, PeakStop) and plane:
+            options["peak_stop"] = stop_rule
         grain_run = run_grain_flume(case, out_dir, ranks=self.ranks, **options)
         write_common_records(case, grain_run)
         return RunOutcome(Path(out_dir), grain_run.saved_state)
@@ -196,4 +202,5 @@ def make_solver(case, threads=None, ranks=None, allow_coarse=False, progress=Tru
                          sensor_thickness_spacings=tuple(sensor_thickness_spacings),
                          blow_up_retries=DEFAULT_BLOW_UP_RETRIES if blow_up_retries is None
                          else int(blow_up_retries))
-    return GrainSolver(ranks=ranks, skip_finished=skip_finished, restart=grain_restart)
+    # resume: a LIGGGHTS run keeps no checkpoint; the pair reuses the runs that finished
+    return GrainSolver(ranks=ranks, skip_finished=skip_finished or resume, restart=grain_restart)

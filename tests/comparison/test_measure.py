@@ -2,8 +2,9 @@
 import numpy as np
 import pytest
 
-from comparison.measurement.flume import (centre_of_pressure, dead_zone_length, impulse,
-                                          quasi_steady_window)
+from comparison.measurement.flume import (AVALANCHE_WINDOW_S, centre_of_pressure,
+                                          dead_zone_length, impulse, quasi_steady_window,
+                                          thickest_window)
 from comparison.measurement.signals import REGIME_WINDOW_S, lowpass, pressure_signals, regime_of
 
 pytestmark = pytest.mark.unit
@@ -34,6 +35,27 @@ def test_quasi_steady_window_excludes_the_front():
     h = np.where(t < 0.3, 0.0, np.where(t < 0.4, 0.03, 0.02))
     window = quasi_steady_window(t, h, 0.3)
     assert not window[t < 0.4].any() and window[t >= 0.4].all()
+
+
+def test_thickest_window_centres_on_the_avalanche_body_not_on_one_spike():
+    """A body whose thickness rises to 20 mm at 0.5 s and falls again, with one sample
+    spiking to 40 mm at 0.3 s: the window's mean is largest at the body's crest, and
+    the mask holds the samples within half a window of it."""
+    t = np.arange(0.0, 1.0, 0.01)
+    h = 0.02 * np.exp(-((t - 0.5) / 0.15) ** 2)
+    h[30] = 0.04
+    mask, t_max = thickest_window(t, h, 0.1)
+    assert t_max == pytest.approx(0.5, abs=0.011)
+    assert np.all(np.abs(t[mask] - t_max) <= 0.5 * AVALANCHE_WINDOW_S + 1e-9)
+    assert mask.sum() == round(AVALANCHE_WINDOW_S / 0.01) + 1
+    # nothing before start_s counts, even a thicker head
+    h2 = h.copy()
+    h2[t < 0.2] = 0.05
+    assert thickest_window(t, h2, 0.25)[1] == pytest.approx(0.5, abs=0.011)
+    # still growing at the record's end: the last whole window, not the last sample
+    mask, t_max = thickest_window(t, t.copy(), 0.0)
+    assert t_max == pytest.approx(t[-1] - 0.5 * AVALANCHE_WINDOW_S, abs=1e-9)
+    assert not thickest_window(t, h, 2.0)[0].any()
 
 
 def test_dead_zone_length_walks_upstream_from_the_wall():

@@ -1,4 +1,4 @@
-"""The stiffness study end to end on LIGGGHTS: a tiny 2D scene (about 120 grains, 0.25 s),
+"""The stiffness study end to end on LIGGGHTS: a tiny 2D scene (about 120 grains, 0.35 s),
 one slope, the study's kn and a tenth of it, one seed. What it checks is the plumbing:
 each kn reaches the deck with its own damping and time step, the rows carry the pair
 summaries' values, and a second call runs nothing."""
@@ -18,7 +18,7 @@ TINY = {"scene": {"reservoir_length_m": 0.012, "reservoir_depth_m": 0.010,
                   "reservoir_wall_height_m": 0.016, "gate_opening_m": 0.005,
                   "gate_wall_thickness_m": 0.002, "obstacle_position_m": 0.03,
                   "obstacle_thickness_m": 0.002, "bed_length_after_obstacle_m": 0.008},
-        "run": {"end_time_s": 0.25, "sample_interval_s": 0.002,
+        "run": {"end_time_s": 0.35, "sample_interval_s": 0.002,
                 "snapshot_interval_s": 0.005}}
 
 

@@ -118,3 +118,29 @@ def test_a_3d_slab_case_refuses_a_flow_state(make_tiny, tmp_path):
 
     with pytest.raises(CaseError, match="dem.dimension = 2"):
         run_grain_flume(make_tiny(obstacle_height=None), tmp_path, save_state_at_front_m=0.02)
+
+
+def test_a_resumed_grain_pair_reuses_its_finished_undisturbed_run(make_tiny_plane, tmp_path):
+    """LIGGGHTS keeps no checkpoint: `flume run --resume` of a grain pair whose obstacle run
+    was lost takes the finished undisturbed run as it is (its record untouched) and runs
+    the obstacle run; a folder with no finished grain run is refused, naming it."""
+    from comparison.cli import main
+
+    case = make_tiny_plane(obstacle_height=None, end_time=0.35)
+    case = case.replace(run=dataclasses.replace(case.run, snapshot_interval=0.005))
+    case_file = tmp_path / "tiny.toml"
+    case_file.write_text(case.to_toml())
+    out = tmp_path / "pair"
+    assert main(["run", str(case_file), "--out", str(out), "--resume", "--quiet"]) == 2
+    assert main(["run", str(case_file), "--out", str(out), "--quiet"]) in (0, None)
+    record = (out / "undisturbed" / "dem_run.json").read_text()
+    first = json.loads((out / "summary.json").read_text())
+    import shutil
+    shutil.rmtree(out / "obstacle")
+    (out / "summary.json").unlink()
+    assert main(["run", str(case_file), "--out", str(out), "--resume", "--quiet"]) in (0, None)
+    assert (out / "undisturbed" / "dem_run.json").read_text() == record
+    again = json.loads((out / "summary.json").read_text())
+    assert again["obstacle_height_m"] == pytest.approx(first["obstacle_height_m"], rel=1e-12)
+    assert again["flow_thickness_m"] == pytest.approx(first["flow_thickness_m"], rel=1e-12)
+    assert again["p_max_pa"]["global"] > 0.0

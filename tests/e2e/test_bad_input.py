@@ -90,7 +90,7 @@ CASES = [
     ("spacing-for-grains", lambda t: ["run", "grain_flume", "--spacing", "0.01"], 2, ["--spacing", "0.01", "grain case"]),
     ("threads-for-grains", lambda t: ["run", "grain_flume", "--threads", "2"], 2, ["--threads", "grain case", "--ranks"]),
     ("impact-c-for-grains", lambda t: ["run", "grain_flume", "--impact-sound-speed", "100"], 2, ["--impact-sound-speed", "grain case"]),
-    ("resume-for-grains", lambda t: ["run", "grain_flume", "--resume"], 2, ["--resume", "grain case"]),
+    ("resume-for-grains-with-nothing-finished", lambda t: ["run", "grain_flume", "--resume", "--out", str(t / "g")], 2, ["--resume", "no finished grain run", "leave --resume out"]),
     ("ranks-for-mud", lambda t: ["run", "mud_flume", "--ranks", "2"], 2, ["--ranks", "mud case", "--threads"]),
     ("restart-with-full-run", lambda t: ["run", "mud_flume", "--restart-upstream", "0.3", "--full-obstacle-run"], 2, ["--restart-upstream", "--full-obstacle-run"]),
     ("film-is-no-flume", lambda t: ["run", "film_hb"], 2, ["film_hb", "scene.kind", "'flume'"]),

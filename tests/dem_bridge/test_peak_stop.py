@@ -1,0 +1,106 @@
+"""A 2D avalanche run that leaves once its peak has passed (dem_bridge.stop)."""
+import dataclasses
+import re
+
+import numpy as np
+import pytest
+
+from cases import CaseError
+from dem_bridge.deck import FlowFiles, flow_deck
+from dem_bridge.deck_text import flow_schedule
+from dem_bridge.flume import run_grain_flume
+from dem_bridge.readers import read_dump
+from dem_bridge.stop import COLUMN_DIAMETERS, PeakStop, peak_passed
+
+
+def test_peak_stop_refuses_values_out_of_range():
+    with pytest.raises(ValueError, match="quantity = 'depth'.*column_grains, wall_force"):
+        PeakStop("depth")
+    with pytest.raises(ValueError, match="fraction = 1.2: allowed: 0 < fraction < 1"):
+        PeakStop("wall_force", fraction=1.2)
+    with pytest.raises(ValueError, match="hold_s = 0.0: allowed: > 0 s"):
+        PeakStop("wall_force", hold_s=0.0)
+    with pytest.raises(ValueError, match="earliest_s = -1.0"):
+        PeakStop("wall_force", earliest_s=-1.0)
+
+
+def test_the_deck_checks_every_check_interval_and_keeps_the_end_step(make_tiny_plane):
+    case = make_tiny_plane(obstacle_height=None, end_time=0.2)
+    schedule = flow_schedule(case)
+    stop = PeakStop("column_grains", fraction=0.6, hold_s=0.05, check_s=0.01, mean_s=0.004)
+    deck = flow_deck(case, 0, FlowFiles(), 1, peak_stop=stop)
+    sample = schedule.sample_steps
+    check = sample * round(0.01 / (sample * schedule.time_step_s))
+    assert f"run {check}\n" in deck
+    assert f"ave window {round(0.004 / (sample * schedule.time_step_s))}" in deck
+    assert "variable stop_limit equal 0.6*v_stop_peak" in deck
+    # hold_s / check_s checks in a row
+    assert re.search(r'if "\$\{stop_below\} >= 5 && ', deck)
+    # the run still ends at the end time when the peak never passes
+    assert f"run {schedule.total_steps} upto" in deck
+    x = case.scene.obstacle_position
+    half = 0.5 * COLUMN_DIAMETERS * case.material.mean_diameter
+    column = re.search(r"region stop_column block (\S+) (\S+) ", deck)
+    assert float(column.group(1)) == pytest.approx(x - half)
+    assert float(column.group(2)) == pytest.approx(x + half)
+    # with the obstacle, on the obstacle's force along the flume
+    walled = make_tiny_plane(obstacle_height=0.004, end_time=0.2)
+    deck = flow_deck(walled, 0, FlowFiles(), 1, peak_stop=PeakStop("wall_force"))
+    assert "f_obstacle_force[2] ave window" in deck
+
+
+def test_a_peak_stop_is_refused_where_there_is_no_peak_to_pass(make_tiny_plane, make_tiny,
+                                                                tmp_path):
+    no_wall = make_tiny_plane(obstacle_height=None)
+    with pytest.raises(ValueError, match="stop on the wall force needs an obstacle"):
+        flow_deck(no_wall, 0, FlowFiles(), 1, peak_stop=PeakStop("wall_force"))
+    steady = make_tiny_plane(obstacle_height=None, reservoir_mode="constant-head",
+                             reservoir_wall_height=0.04, reservoir_length=0.02)
+    with pytest.raises(CaseError, match="reservoir_mode = 'finite'"):
+        run_grain_flume(steady, tmp_path / "steady", peak_stop=PeakStop("column_grains"))
+    slab = make_tiny(obstacle_height=None)
+    with pytest.raises(CaseError, match="needs dem.dimension = 2"):
+        run_grain_flume(slab, tmp_path / "slab", peak_stop=PeakStop("column_grains"))
+
+
+def test_peak_passed_reads_the_last_marker():
+    text = "x\nFLUME_PEAK_PASSED step=1200 peak=19.5 mean=11\nFLUME_PEAK_PASSED step=2400 " \
+           "peak=20 mean=12.5\n"
+    assert peak_passed(text) == (2400, 20.0, 12.5)
+    assert peak_passed("no marker") is None
+
+
+def _column_counts(folder, x, half, dt):
+    counts = []
+    for path in (folder / "dumps").glob("grains_*.txt"):
+        step = int(re.search(r"grains_(\d+)\.txt$", path.name).group(1))
+        atoms = read_dump(path)[-1].atoms
+        counts.append((step * dt, int(((atoms["x"] >= x - half) & (atoms["x"] < x + half)).sum())))
+    return np.array(sorted(counts))
+
+
+@pytest.mark.liggghts
+def test_a_tiny_avalanche_stops_once_its_body_has_passed_the_column(make_tiny_plane, tmp_path):
+    """About 120 grains through a 5 d gate: the run leaves its loop before its end time,
+    after the grains in the column at the obstacle position have peaked, and the dumps
+    (every 5 ms, read independently of the deck's means) say the same: the column was
+    full at the peak and had emptied below the fraction (with a 30 % allowance for the
+    deck's 5 ms means against the dumps' instants) by the stop."""
+    case = make_tiny_plane(obstacle_height=None, end_time=0.5)
+    case = case.replace(run=dataclasses.replace(case.run, snapshot_interval=0.005))
+    stop = PeakStop("column_grains", hold_s=0.05, check_s=0.005, mean_s=0.005)
+    run = run_grain_flume(case, tmp_path / "run", cache_dir=tmp_path / "cache", peak_stop=stop)
+    record = run.record
+    dt = record["time_step_s"]
+    assert record["peak_stop"]["stopped"]
+    assert record["flow_steps"] < record["end_steps"]
+    stop_time = record["peak_stop"]["time_s"]
+    counts = _column_counts(run.results.path, case.scene.obstacle_position,
+                            0.5 * COLUMN_DIAMETERS * case.material.mean_diameter, dt)
+    assert counts[-1, 0] == pytest.approx(stop_time, abs=case.run.snapshot_interval + dt)
+    peak = counts[:, 1].max()
+    assert peak >= 8
+    assert record["peak_stop"]["peak_mean"] == pytest.approx(peak, rel=0.3)
+    last = counts[counts[:, 0] >= stop_time - 0.01, 1].mean()
+    assert last <= 1.3 * stop.fraction * peak
+    assert stop_time - counts[np.argmax(counts[:, 1]), 0] >= stop.hold_s - stop.check_s
