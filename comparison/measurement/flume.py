@@ -8,7 +8,9 @@ Conventions, stated once:
   IMPACT_THRESHOLD_PA;
 - P_peak: maximum of the filtered signal within PEAK_WINDOW_S after impact;
 - P_plateau: mean of the filtered signal over the last PLATEAU_FRACTION of the
-  time after impact;
+  time after impact; for a finite release over the undisturbed run's window around
+  t_max instead (below), so that a run stopped once its peak has passed, or run on
+  until its deposit rests, reads the wall's load while the body passes;
 - P_max: maximum of the filtered signal over the run;
 - undisturbed h and u: means of the probe's thickness and velocity over the
   quasi-steady body: the samples after the front has passed the probe whose
@@ -267,12 +269,14 @@ def summarize_flume(folder, undisturbed=None, undisturbed_folder=None):
         # entering discharge over the quasi-steady body (the reservoir's or inflow's)
         summary["inflow_discharge_m2_s"] = inflow_discharge(
             folder, getattr(material, "density", float("nan")), window)  # grains: no density
+    avalanche = scene.reservoir_mode == "finite"
     if scene.obstacle_height is not None:
-        summary.update(_wall_measurements(folder, case, run, spacing, u))
+        summary.update(_wall_measurements(folder, case, run, spacing, u,
+                                          window if avalanche and undisturbed else None))
         if undisturbed_folder is not None:
             # an avalanche's body is read as it passes, in the undisturbed run's window
             summary.update(_dead_zone(folder, undisturbed_folder, scene, spacing,
-                                      window if scene.reservoir_mode == "finite" else None))
+                                      window if avalanche else None))
             summary.update(dead_zone_rest(
                 folder, scene.obstacle_position, scene.obstacle_height,
                 summary.get("dead_zone_length_m", float("nan")), u, scene.slope_deg,
@@ -298,9 +302,12 @@ def _froude(velocity, thickness, slope):
     return float(froude_number(velocity, thickness, slope))
 
 
-def _wall_measurements(folder, case, run, spacing, velocity):
+def _wall_measurements(folder, case, run, spacing, velocity, plateau_window_s=None):
     """Wall pressures, force, impulse, centre of pressure and regime of an obstacle run;
-    velocity [m/s]: the undisturbed depth-averaged velocity (sets the regime window)."""
+    velocity [m/s]: the undisturbed depth-averaged velocity (sets the regime window);
+    plateau_window_s: [start, end] [s] over which P_plateau is the filtered pressure's
+    mean instead of the final quarter after impact (a finite release: the undisturbed
+    run's window around t_max, when the body passes)."""
     scene = case.scene
     thickness = run["sensor_thicknesses_m"][0]
     out = {"p_max_pa": {}, "sensor_thickness_m": run["sensor_thicknesses_m"][0],
@@ -322,6 +329,11 @@ def _wall_measurements(folder, case, run, spacing, velocity):
         out["p_max_pa"]["face_interpolated"] = pressure_signals(
             face["time_s"].to_numpy(), face["pressure_pa"].to_numpy())[0]["p_max_pa"]
     t, filtered, signals, raw = glob
+    if plateau_window_s is not None:
+        inside = (t >= plateau_window_s[0] - 1e-9) & (t <= plateau_window_s[1] + 1e-9)
+        signals["p_plateau_pa"] = float(filtered[inside].mean()) if inside.any() \
+            else float("nan")
+        out["plateau_window_s"] = [float(plateau_window_s[0]), float(plateau_window_s[1])]
     out.update({k: signals[k] for k in ("p_peak_pa", "p_peak_time_s", "p_plateau_pa",
                                         "impact_time_s")})
     force = wall_force(t, filtered, scene.obstacle_height)

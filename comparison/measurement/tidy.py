@@ -34,6 +34,7 @@ DEFAULT_VOLUME_FRACTION = 0.6
 SENSORS = ("global", "foot", "centre", "top", "face_interpolated")
 SUMMARY_COLUMNS = (
     "flow_thickness_m", "depth_averaged_velocity_m_s", "front_velocity_m_s", "arrival_time_s",
+    "measured_at", "thickness_maximum_time_s", "thickness_maximum_at_record_end",
     "froude_front", "froude_depth_averaged", "reynolds", "obstacle_height_m",
     "obstacle_to_flow_ratio", "p_peak_pa", "p_peak_time_s", "p_plateau_pa", "impact_time_s",
     "max_force_per_width_n_m", "centre_of_pressure_m", "max_overturning_moment_n",

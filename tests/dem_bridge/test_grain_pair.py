@@ -144,3 +144,16 @@ def test_a_resumed_grain_pair_reuses_its_finished_undisturbed_run(make_tiny_plan
     assert again["obstacle_height_m"] == pytest.approx(first["obstacle_height_m"], rel=1e-12)
     assert again["flow_thickness_m"] == pytest.approx(first["flow_thickness_m"], rel=1e-12)
     assert again["p_max_pa"]["global"] > 0.0
+    # an avalanche: the undisturbed flow at its time of maximum thickness, and the wall's
+    # plateau read over the same window (the 5 ms-filtered global pressure's mean there)
+    from comparison.measurement.flume import AVALANCHE_WINDOW_S
+    from comparison.measurement.signals import LOWPASS_WINDOW_S, lowpass
+    assert again["measured_at"] == "time of maximum thickness"
+    window = again["steady_window_s"]
+    assert window[1] - window[0] <= AVALANCHE_WINDOW_S + 1e-9
+    assert again["plateau_window_s"] == pytest.approx(window)
+    wall = pd.read_csv(next((out / "obstacle" / "sensors").glob("wall_global_*.csv")))
+    t = wall["time_s"].to_numpy()
+    filtered = lowpass(t, wall["pressure_pa"].to_numpy(), LOWPASS_WINDOW_S)
+    inside = (t >= window[0] - 1e-9) & (t <= window[1] + 1e-9)
+    assert again["p_plateau_pa"] == pytest.approx(filtered[inside].mean(), rel=1e-9)
