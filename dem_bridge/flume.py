@@ -59,7 +59,7 @@ from .readers import read_ave_time, read_dump, read_obstacle_force
 from .runner import LiggghtsError, find_liggghts, run_liggghts
 from .width import flow_width
 from . import plane
-from .stop import peak_passed
+from .stop import STOP_SAMPLES_FILE, peak_passed
 
 CACHE_ENV = "FLUME_DEM_SETTLE_CACHE"
 STATE_AT_FRONT = "state_at_front.restart"   # in the run folder
@@ -402,7 +402,7 @@ def run_grain_flume(case, out_dir, ranks=None, cache_dir=None, timeout_s=None,
                                                started_from["step"])
     files = _write_flow_inputs(case, work, settled, ranks, front_state=front_state,
                                from_state=start_from, peak_stop=peak_stop)
-    for stale in (work / files.force_file, work / files.grains_file):
+    for stale in (work / files.force_file, work / files.grains_file, work / STOP_SAMPLES_FILE):
         if stale.exists():
             stale.unlink()
     flow = run_liggghts("in.flow", work, ranks=ranks, timeout_s=timeout_s)
@@ -418,6 +418,12 @@ def run_grain_flume(case, out_dir, ranks=None, cache_dir=None, timeout_s=None,
             results.write_json(STATE_FACTS, state_facts)
             saved_state = results.path / STATE_AT_FRONT
     flow_steps, stopped = schedule.total_steps, None
+    if peak_stop is not None and (work / STOP_SAMPLES_FILE).exists():
+        # what the stop watched, one value per sample interval (a raw record)
+        watched = read_ave_time(work / STOP_SAMPLES_FILE)
+        series = results.add_series("peak_stop_watch", ["step", peak_stop.quantity])
+        series.restore([[float(t), int(k), float(v)] for k, t, v in
+                        watched.iloc[:, :3].to_numpy().tolist()])
     if peak_stop is not None:
         passed = peak_passed(flow.screen_path.read_text(errors="replace"))
         stopped = {**peak_stop.record(), "stopped": passed is not None}

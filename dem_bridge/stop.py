@@ -23,6 +23,8 @@ from dataclasses import dataclass
 from .deck_text import number
 
 PEAK_PASSED_MARKER = "FLUME_PEAK_PASSED"
+# the watched quantity, one value per sample interval (flow time [s], value): a raw record
+STOP_SAMPLES_FILE = "stop_samples.txt"
 COLUMN_DIAMETERS = 10.0
 QUANTITIES = ("column_grains", "wall_force")
 _MARKER = re.compile(PEAK_PASSED_MARKER + r" step=(\S+) peak=(\S+) mean=(\S+)")
@@ -62,14 +64,23 @@ class PeakStop:
                 else None}
 
 
-def peak_stop_lines(stop, case, sample_steps, total_steps, dt):
-    """Deck lines that run the flow to total_steps in chunks and leave once `stop` holds
-    (then print PEAK_PASSED_MARKER). They replace the deck's last `run`; the run so far
-    must stand at a multiple of sample_steps (the front-state loop's chunks are)."""
+def stop_steps(stop, sample_steps, dt):
+    """(check interval [steps], moving-mean window [samples], checks in a row) of a stop
+    for a run sampled every sample_steps steps of dt [s]."""
     sample_steps = int(sample_steps)
     check = sample_steps * max(1, int(round(stop.check_s / (sample_steps * dt))))
     window = max(1, int(round(stop.mean_s / (sample_steps * dt))))
     hold_checks = max(1, int(round(stop.hold_s / (check * dt))))
+    return check, window, hold_checks
+
+
+def peak_stop_lines(stop, case, sample_steps, total_steps, dt, samples_file=STOP_SAMPLES_FILE):
+    """Deck lines that run the flow to total_steps in chunks and leave once `stop` holds
+    (then print PEAK_PASSED_MARKER). They replace the deck's last `run`; the run so far
+    must stand at a multiple of sample_steps (the front-state loop's chunks are). The
+    watched value is also written once per sample interval to samples_file."""
+    sample_steps = int(sample_steps)
+    check, window, hold_checks = stop_steps(stop, sample_steps, dt)
     lines = [f"# Stop once the avalanche has passed its peak (dem_bridge.stop): {stop.quantity}, "
              f"its mean over {window} samples of {sample_steps} steps, below "
              f"{number(stop.fraction)} of its largest mean at {hold_checks} checks in a row "
@@ -80,12 +91,13 @@ def peak_stop_lines(stop, case, sample_steps, total_steps, dt):
         x = case.scene.obstacle_position
         lines += [f"region stop_column block {number(x - half)} {number(x + half)} "
                   f"INF INF INF INF units box",
-                  "variable stop_value equal count(mobile,stop_column)",
-                  f"fix stop_mean all ave/time {sample_steps} 1 {sample_steps} v_stop_value "
-                  f"ave window {window}"]
+                  "variable stop_value equal count(mobile,stop_column)"]
     else:
-        lines += [f"fix stop_mean all ave/time {sample_steps} 1 {sample_steps} "
-                  f"f_obstacle_force[2] ave window {window}"]
+        lines.append("variable stop_value equal f_obstacle_force[2]")
+    lines += [f"fix stop_samples all ave/time {sample_steps} 1 {sample_steps} v_flow_time "
+              f"v_stop_value file {samples_file}",
+              f"fix stop_mean all ave/time {sample_steps} 1 {sample_steps} v_stop_value "
+              f"ave window {window}"]
     last_start = int(total_steps) - check
     lines += [
         "variable stop_mean equal f_stop_mean",
@@ -121,3 +133,30 @@ def peak_passed(screen_text):
     if match is None:
         return None
     return int(float(match.group(1))), float(match.group(2)), float(match.group(3))
+
+
+def emulated_stop_step(steps, values, stop, sample_steps, dt, total_steps, first_step=0):
+    """The step at which the deck of peak_stop_lines leaves its loop, from the watched
+    value's samples (steps [count], values: one per sample interval, as samples_file
+    holds them), or None when it runs to total_steps: the same checks every check
+    interval from first_step (the step the loop starts at), the same moving mean over
+    the last `window` samples, the same peak, count and earliest time. For a run to its
+    end time, where a stop would have left it."""
+    check, window, hold_checks = stop_steps(stop, sample_steps, dt)
+    steps = [int(k) for k in steps]
+    by_step = dict(zip(steps, (float(v) for v in values)))
+    sample_steps = int(sample_steps)
+    peak, below, at = 0.0, 0, int(first_step)
+    while at <= int(total_steps) - check:
+        at += check
+        recent = [by_step[k] for k in range(at - (window - 1) * sample_steps, at + 1,
+                                             sample_steps) if k in by_step]
+        if not recent or at > max(steps):
+            return None
+        mean = sum(recent) / len(recent)
+        if mean > peak:
+            peak = mean
+        below = below + 1 if mean < stop.fraction * peak else 0
+        if below >= hold_checks and at * dt >= stop.earliest_s:
+            return at
+    return None

@@ -10,7 +10,7 @@ from dem_bridge.deck import FlowFiles, flow_deck
 from dem_bridge.deck_text import flow_schedule
 from dem_bridge.flume import run_grain_flume
 from dem_bridge.readers import read_dump
-from dem_bridge.stop import COLUMN_DIAMETERS, PeakStop, peak_passed
+from dem_bridge.stop import COLUMN_DIAMETERS, PeakStop, emulated_stop_step, peak_passed
 
 
 def test_peak_stop_refuses_values_out_of_range():
@@ -46,7 +46,7 @@ def test_the_deck_checks_every_check_interval_and_keeps_the_end_step(make_tiny_p
     # with the obstacle, on the obstacle's force along the flume
     walled = make_tiny_plane(obstacle_height=0.004, end_time=0.2)
     deck = flow_deck(walled, 0, FlowFiles(), 1, peak_stop=PeakStop("wall_force"))
-    assert "f_obstacle_force[2] ave window" in deck
+    assert "variable stop_value equal f_obstacle_force[2]" in deck
 
 
 def test_a_peak_stop_is_refused_where_there_is_no_peak_to_pass(make_tiny_plane, make_tiny,
@@ -61,6 +61,21 @@ def test_a_peak_stop_is_refused_where_there_is_no_peak_to_pass(make_tiny_plane, 
     slab = make_tiny(obstacle_height=None)
     with pytest.raises(CaseError, match="needs dem.dimension = 2"):
         run_grain_flume(slab, tmp_path / "slab", peak_stop=PeakStop("column_grains"))
+
+
+def test_the_emulated_loop_stops_on_a_synthetic_peak_as_the_rule_says():
+    """One sample per step (dt = 1 ms): a triangle peaking at 0.2 s, zero after 0.4 s.
+    Its 10 ms mean first stays below 0.7 of its peak from about 0.26 s: ten checks in a
+    row (0.1 s) later the loop leaves, at about 0.36 s; not before earliest_s."""
+    dt = 1e-3
+    steps = np.arange(0, 1001)
+    values = np.clip(100.0 - np.abs(steps - 200) * 0.5, 0.0, None)
+    stop = PeakStop("column_grains")
+    at = emulated_stop_step(steps, values, stop, 1, dt, 1000)
+    assert at * dt == pytest.approx(0.36, abs=0.011)
+    late = dataclasses.replace(stop, earliest_s=0.5)
+    assert emulated_stop_step(steps, values, late, 1, dt, 1000) * dt == pytest.approx(0.5)
+    assert emulated_stop_step(steps, np.full(steps.size, 3.0), stop, 1, dt, 1000) is None
 
 
 def test_peak_passed_reads_the_last_marker():
@@ -104,3 +119,14 @@ def test_a_tiny_avalanche_stops_once_its_body_has_passed_the_column(make_tiny_pl
     last = counts[counts[:, 0] >= stop_time - 0.01, 1].mean()
     assert last <= 1.3 * stop.fraction * peak
     assert stop_time - counts[np.argmax(counts[:, 1]), 0] >= stop.hold_s - stop.check_s
+    # the watched samples are a raw record, and the Python emulation of the deck's loop
+    # leaves at the same step on them (so a run to its end says where a stop would have)
+    import pandas as pd
+    watch = pd.read_csv(run.results.path / "sensors" / "peak_stop_watch.csv")
+    assert watch["column_grains"].max() == pytest.approx(peak, rel=0.3)
+    assert emulated_stop_step(watch["step"], watch["column_grains"], stop,
+                              record["sample_steps"], dt, record["end_steps"]) \
+        == record["peak_stop"]["step"]
+    never = dataclasses.replace(stop, fraction=0.01)
+    assert emulated_stop_step(watch["step"], watch["column_grains"], never,
+                              record["sample_steps"], dt, record["end_steps"]) is None
