@@ -1,6 +1,8 @@
-"""`flume check restart|inflow|reservoir|settings|dimension|grain-restart`: the mud flume's
-restart, inflow, short-reservoir and settings checks (comparison.runs.flume_checks) and the
-grains' 2D-against-3D-slab and restart checks (comparison.runs.grain_checks), one JSON object on stdout (the dimension check's progress
+"""`flume check restart|inflow|reservoir|settings|dimension|grain-restart|peak-stop`: the mud
+flume's restart, inflow, short-reservoir and settings checks (comparison.runs.flume_checks),
+the grains' 2D-against-3D-slab and restart checks (comparison.runs.grain_checks) and what
+the peak stops would change on a grain pair run to its end
+(comparison.runs.peak_stop_check), one JSON object on stdout (the dimension check's progress
 and table on stderr)."""
 import json
 import sys
@@ -17,14 +19,17 @@ def register(sub):
     """Add `flume check` to the `flume` command's subparsers."""
     parser = sub.add_parser("check", help="mud-flume checks: restart from the undisturbed "
                             "state, inflow against the reservoir, settings against the "
-                            "study's; grains: dimension, 2D against the 3D slab, and "
+                            "study's; grains: dimension, 2D against the 3D slab, "
                             "grain-restart, the restarted obstacle run against one from "
-                            "t = 0 (JSON on stdout)")
-    parser.add_argument("check", choices=sorted({**FLUME_CHECKS, **GRAIN_CHECKS}))
+                            "t = 0, and peak-stop, what the peak stops would change on a "
+                            "pair run to its end (JSON on stdout)")
+    parser.add_argument("check", choices=sorted({**FLUME_CHECKS, **GRAIN_CHECKS,
+                                                 "peak-stop": None}))
     parser.add_argument("--spacing", type=float, default=0.005, help="particle spacing [m]")
     parser.add_argument("--slope", type=float, default=12.0, help="slope [deg]")
     parser.add_argument("--out", help="results folder (default results/flume_checks_<mm>mm; "
-                        "grains: results/grain_<check>)")
+                        "grains: results/grain_<check>; peak-stop: the pair folder, "
+                        "required)")
     parser.add_argument("--threads", type=int, default=1, help="numba threads")
     parser.add_argument("--sound-speeds", default="60,90",
                         help="settings: further speeds of sound [m/s] run at our eta_max")
@@ -49,6 +54,13 @@ def register(sub):
 
 def cmd_check(args):
     """Run one check; prints its result as JSON."""
+    if args.check == "peak-stop":
+        from comparison.runs.peak_stop_check import peak_stop_check
+        if not args.out:
+            raise CaseError("flume check peak-stop: --out is required: the folder of a 2D "
+                            "grain pair run to its end (flume run ... --no-plateau-stop)")
+        print(json.dumps(peak_stop_check(Path(args.out)), indent=1, default=float))
+        return 0
     if args.check in GRAIN_CHECKS:
         if args.seeds < 2:
             raise CaseError(f"--seeds = {args.seeds!r}: allowed: >= 2 (a standard error "

@@ -130,3 +130,43 @@ def test_a_tiny_avalanche_stops_once_its_body_has_passed_the_column(make_tiny_pl
     never = dataclasses.replace(stop, fraction=0.01)
     assert emulated_stop_step(watch["step"], watch["column_grains"], never,
                               record["sample_steps"], dt, record["end_steps"]) is None
+
+
+@pytest.mark.liggghts
+def test_the_peak_stop_check_cuts_a_whole_pair_where_the_stops_would_have(make_tiny_plane,
+                                                                          tmp_path):
+    """A tiny 2D avalanche pair run to its end (no stops): the check's whole pair reads what
+    the pair itself read; each emulated stop lies within the run, the obstacle's not before
+    the undisturbed window's end; the cut pair is summarized by the same code; a pair that
+    already stopped on its peak is refused."""
+    import json
+    from comparison.runs.pair import run_pair
+    from comparison.runs.peak_stop_check import peak_stop_check
+    from comparison.runs.solvers import GrainSolver
+
+    case = make_tiny_plane(obstacle_height=None, end_time=0.5)
+    case = case.replace(run=dataclasses.replace(case.run, snapshot_interval=0.005))
+    pair = tmp_path / "pair"
+    summary = run_pair(case, pair, GrainSolver(cache_dir=tmp_path / "cache"),
+                       stop_on_plateau=False)
+    result = peak_stop_check(pair)
+    assert json.loads((pair / "peak_stop_check" / "peak_stop_check.json").read_text()) \
+        == json.loads(json.dumps(result, default=float))
+    whole = result["whole"]
+    assert whole["flow_thickness_m"] == pytest.approx(summary["flow_thickness_m"], rel=1e-12)
+    assert whole["p_max_global_pa"] == pytest.approx(summary["p_max_pa"]["global"], rel=1e-12)
+    und, obs = result["undisturbed_stop"], result["obstacle_stop"]
+    assert und["stop_time_s"] is not None and und["stop_time_s"] < und["end_time_s"]
+    assert 0.0 < und["saved_fraction"] < 1.0
+    window_end = summary["steady_window_s"][1]
+    assert obs["rule"]["earliest_s"] == pytest.approx(window_end)
+    if obs["stop_time_s"] is None:
+        assert obs["saved_fraction"] == 0.0
+    else:
+        assert window_end <= obs["stop_time_s"] < obs["end_time_s"]
+    assert result["stopped"]["p_max_global_pa"] <= whole["p_max_global_pa"] + 1e-9
+    stopped = tmp_path / "stopped"
+    run_pair(case, stopped, GrainSolver(cache_dir=tmp_path / "cache"))
+    if json.loads((stopped / "undisturbed" / "dem_run.json").read_text())["peak_stop"]["stopped"]:
+        with pytest.raises(CaseError, match="already stopped on its peak"):
+            peak_stop_check(stopped)
