@@ -337,6 +337,21 @@ def _copy_earlier_records(earlier_folder, results, state_step):
     return frame[["time_s", "count", "kinetic_energy_j"]].to_numpy().tolist()
 
 
+def counted_atom_steps(flow, mobile_counts, sample_steps):
+    """Atom-steps [count] of a flow run from its mobile-grain count at each sample
+    (one per sample_steps steps) plus its fixed atoms at every step. LIGGGHTS's own
+    figure (a LiggghtsRun's atom_steps: steps x the atoms at each run's end) understates
+    a run whose grains leave the box (an avalanche run in one piece: 2x). The fixed atoms
+    are the atoms at the last run's end less the mobile grains then. Without counts or
+    loops: the LiggghtsRun's figure."""
+    if not mobile_counts or not flow.loops:
+        return flow.atom_steps
+    fixed = max(0, flow.loops[-1].atoms - int(round(mobile_counts[-1])))
+    steps = sum(loop.steps for loop in flow.loops)
+    counted = sum(mobile_counts) * int(sample_steps)
+    return int(round(counted + fixed * steps))
+
+
 def run_grain_flume(case, out_dir, ranks=None, cache_dir=None, timeout_s=None,
                     write_snapshots=True, save_state_at_front_m=None, start_from=None,
                     peak_stop=None):
@@ -455,6 +470,7 @@ def run_grain_flume(case, out_dir, ranks=None, cache_dir=None, timeout_s=None,
     grains = read_ave_time(work / files.grains_file)
     count_series = results.add_series("grains", ["count", "kinetic_energy_j"])
     rows = grains.iloc[:, 1:4].to_numpy().tolist()
+    atom_steps = counted_atom_steps(flow, [r[1] for r in rows], schedule.sample_steps)
     if rows and earlier_grains:
         rows = [r for r in earlier_grains if r[0] < rows[0][0] - 0.5 * dt] + rows
     count_series.restore(rows)
@@ -497,8 +513,9 @@ def run_grain_flume(case, out_dir, ranks=None, cache_dir=None, timeout_s=None,
                     "rms_speed_m_s": settled.rms_speed, "settle_time_s": settled.settle_time_s,
                     "converged": settled.converged, "wall_time_s": settled.wall_time_s},
         "flow": {"wall_time_s": flow.wall_time_s, "loop_seconds": flow.loop_seconds,
-                 "atom_steps": flow.atom_steps,
-                 "atom_steps_per_second": flow.atom_steps_per_second,
+                 "atom_steps": atom_steps, "atom_steps_loop_ends": flow.atom_steps,
+                 "atom_steps_per_second": (atom_steps / flow.loop_seconds
+                                           if flow.loop_seconds > 0 else 0.0),
                  "warnings": list(flow.warnings), "command": list(flow.command)},
         "liggghts_version": flow.version,
         "started_from": started_from, "state_at_front": state_facts,

@@ -127,6 +127,10 @@ def test_a_tiny_avalanche_stops_once_its_body_has_passed_the_column(make_tiny_pl
     assert emulated_stop_step(watch["step"], watch["column_grains"], stop,
                               record["sample_steps"], dt, record["end_steps"]) \
         == record["peak_stop"]["step"]
+    # atom-steps from the grain counts: in 4 ms chunks LIGGGHTS's own figure (each chunk's
+    # steps x its end atoms) follows the grains leaving the box, and the two agree
+    flow = record["flow"]
+    assert flow["atom_steps"] == pytest.approx(flow["atom_steps_loop_ends"], rel=0.03)
     never = dataclasses.replace(stop, fraction=0.01)
     assert emulated_stop_step(watch["step"], watch["column_grains"], never,
                               record["sample_steps"], dt, record["end_steps"]) is None
@@ -170,3 +174,18 @@ def test_the_peak_stop_check_cuts_a_whole_pair_where_the_stops_would_have(make_t
     if json.loads((stopped / "undisturbed" / "dem_run.json").read_text())["peak_stop"]["stopped"]:
         with pytest.raises(CaseError, match="already stopped on its peak"):
             peak_stop_check(stopped)
+
+
+def test_counted_atom_steps_follow_the_grains_that_leave():
+    """One run of 100 steps ending with 30 atoms (10 fixed, 20 mobile), the mobile count
+    falling 100, 80, 60, 40, 20 over samples of 20 steps: 300 x 20 mobile plus 10 x 100
+    fixed atom-steps, where LIGGGHTS's own figure (100 x 30) counts the end's atoms only."""
+    from pathlib import Path
+    from dem_bridge.flume import counted_atom_steps
+    from dem_bridge.runner import LiggghtsRun, Loop
+
+    run = LiggghtsRun(work_dir=Path("."), screen_path=Path("s"), log_path=Path("l"),
+                      wall_time_s=1.0, ranks=1, loops=(Loop(1.0, 1, 100, 30),))
+    assert run.atom_steps == 3000
+    assert counted_atom_steps(run, [100, 80, 60, 40, 20], 20) == 7000
+    assert counted_atom_steps(run, [], 20) == 3000
