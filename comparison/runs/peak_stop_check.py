@@ -106,6 +106,10 @@ def peak_stop_check(pair_folder, out=None):
                             f"(dem_run.json); allowed: a grain pair folder of `flume run`")
     out = Path(out or pair / "peak_stop_check")
     if out.exists():
+        if any(out.iterdir()) and not (out / "peak_stop_check.json").exists():
+            raise CaseError(f"out = {str(out)!r}: holds files that are not an earlier "
+                            f"peak-stop check; allowed: a new or empty folder, or an earlier "
+                            f"check's (it is replaced)")
         shutil.rmtree(out)
     records = {run: json.loads((pair / run / "dem_run.json").read_text()) for run in RUNS}
     if any(r.get("peak_stop") and r["peak_stop"].get("stopped") for r in records.values()):
