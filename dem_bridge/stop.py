@@ -146,12 +146,13 @@ def emulated_stop_step(steps, values, stop, sample_steps, dt, total_steps, first
     steps = [int(k) for k in steps]
     by_step = dict(zip(steps, (float(v) for v in values)))
     sample_steps = int(sample_steps)
+    last_sample = max(steps) if steps else -1
     peak, below, at = 0.0, 0, int(first_step)
     while at <= int(total_steps) - check:
         at += check
         recent = [by_step[k] for k in range(at - (window - 1) * sample_steps, at + 1,
                                              sample_steps) if k in by_step]
-        if not recent or at > max(steps):
+        if not recent or at > last_sample:
             return None
         mean = sum(recent) / len(recent)
         if mean > peak:

@@ -15,6 +15,7 @@ each. Saving: the mobile grains summed over the steps after the stop, over the w
 run's sum (the step cost follows the mobile grains; the fixed bed is left out of the
 neighbour lists).
 """
+import dataclasses
 import json
 import math
 import re
@@ -26,7 +27,7 @@ import pandas as pd
 
 from cases import CaseError, load_case
 from dem_bridge.readers import read_ave_time, read_dump
-from dem_bridge.stop import COLUMN_DIAMETERS, PeakStop, emulated_stop_step
+from dem_bridge.stop import COLUMN_DIAMETERS, emulated_stop_step
 
 from comparison.measurement.flume import undisturbed_flow
 from comparison.runs.pair import stop_rule_for, summarize_pair
@@ -124,8 +125,7 @@ def peak_stop_check(pair_folder, out=None):
     dt = rec0["time_step_s"]
     rule0 = stop_rule_for(solver, case0)
     snapshot_s = rec0["snapshot_steps"] * dt
-    coarse = PeakStop(rule0.quantity, fraction=rule0.fraction, hold_s=rule0.hold_s,
-                      check_s=snapshot_s, mean_s=snapshot_s, earliest_s=rule0.earliest_s)
+    coarse = dataclasses.replace(rule0, check_s=snapshot_s, mean_s=snapshot_s)
     steps, counts = column_counts(pair / "undisturbed", case0)
     stop0 = emulated_stop_step(steps, counts, coarse, rec0["snapshot_steps"], dt,
                                rec0["flow_steps"])
