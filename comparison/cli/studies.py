@@ -114,11 +114,16 @@ def cmd_stiffness(args):
     stiffnesses = _numbers(args.stiffnesses, "--stiffnesses")
     if any(not k > 0 for k in stiffnesses):
         raise CaseError(f"--stiffnesses {args.stiffnesses!r}: allowed: stiffnesses > 0 N/m")
+    fractions = _numbers(args.time_step_fractions, "--time-step-fractions") \
+        if args.time_step_fractions else []
+    if any(not 0.0 < f <= 1.0 for f in fractions):
+        raise CaseError(f"--time-step-fractions {args.time_step_fractions!r}: allowed: "
+                        "fractions of sqrt(m_min / kn) above 0 and at most 1")
     out = Path(args.out or default_out("stiffness"))
     check_out(str(out))
     threads = set_numba_threads(args.threads or 1)
     run_stiffness(out, slopes, stiffnesses, args.seeds, threads=threads,
-                  progress=not args.quiet)
+                  progress=not args.quiet, fractions=fractions, workers=args.workers)
     report_stiffness(out)
     return 0
 
@@ -189,7 +194,13 @@ def register(sub):
     stiff.add_argument("--stiffnesses", default="1e4,3e3,1e3", help="normal stiffnesses kn "
                        "[N/m], comma-separated; the case's own (the reference) is always run "
                        "(default 1e4,3e3,1e3)")
-    stiff.add_argument("--seeds", type=int, default=3, help="seeds per (slope, kn) (default 3)")
+    stiff.add_argument("--time-step-fractions", help="time-step fractions dt / sqrt(m_min / "
+                       "kn), comma-separated, each run at the case's kn beside the kn "
+                       "variants (default: none; the case's own fraction is the reference)")
+    stiff.add_argument("--seeds", type=int, default=3, help="seeds per (slope, variant) "
+                       "(default 3)")
+    stiff.add_argument("--workers", type=int, default=1, help="pairs run side by side "
+                       "(default 1)")
     stiff.add_argument("--out", help="study folder (default results/studies/stiffness)")
     stiff.add_argument("--threads", type=int, help="LIGGGHTS ranks per run (default 1)")
     stiff.add_argument("--quiet", action="store_true", help="no progress bar")

@@ -1,7 +1,8 @@
-"""Whether a softer DEM normal stiffness kn leaves the measured quantities unchanged.
+"""Whether a cheaper DEM contact integration (a softer normal stiffness kn, or a longer
+time step for the same kn) leaves the measured quantities unchanged.
 
-A quantity of a variant (a softer kn) is "unchanged" against the reference (the study's
-kn) when both hold:
+A quantity of a variant (a softer kn, a larger time-step fraction) is "unchanged"
+against the reference (the study's kn at the shipped fraction) when both hold:
 
     |m_var - m_ref| <= SIGMAS sqrt(se_ref^2 + se_var^2)    (within the seeds' noise)
     |m_var - m_ref| <= RELATIVE |m_ref|                     (and small in itself)
@@ -33,8 +34,9 @@ def unchanged(reference_mean, reference_se, variant_mean, variant_se, sigmas=SIG
 
 def stiffness_verdicts(statistics, reference_stiffness, quantities, sigmas=SIGMAS,
                        relative=RELATIVE):
-    """Per stiffness kn [N/m] other than the reference: whether every quantity at every
-    slope is unchanged against the reference kn at the same slope.
+    """Per stiffness kn [N/m] (or any other variant key: the study also keys a variant
+    as (kn, time-step fraction)) other than the reference: whether every quantity at every
+    slope is unchanged against the reference at the same slope.
 
     statistics: {(slope_deg, kn): {quantity: (mean, se)}}. Returns {kn: {"unchanged":
     bool, "checks": [{slope_deg, quantity, reference_mean, reference_se, variant_mean,
@@ -70,9 +72,24 @@ def chosen_stiffness(verdicts, reference_stiffness):
     down from the reference: a kn counts only when every kn between it and the reference
     is unchanged too (a softer kn that passes where a stiffer one failed passes by the
     seeds' chance). The reference kn when none is."""
-    chosen = reference_stiffness
-    for kn in sorted((k for k in verdicts if k < reference_stiffness), reverse=True):
-        if not verdicts[kn]["unchanged"]:
+    return _cheapest_unchanged(verdicts, reference_stiffness,
+                               sorted((k for k in verdicts if k < reference_stiffness),
+                                      reverse=True))
+
+
+def chosen_time_step_fraction(verdicts, reference_fraction):
+    """The largest time-step fraction (dt / sqrt(m_min / kn)) that is unchanged in every
+    quantity at every slope, walking up from the reference: as for chosen_stiffness, a
+    fraction counts only when every fraction between it and the reference is unchanged
+    too. verdicts: {fraction: verdict} at the reference kn. The reference when none is."""
+    return _cheapest_unchanged(verdicts, reference_fraction,
+                               sorted(f for f in verdicts if f > reference_fraction))
+
+
+def _cheapest_unchanged(verdicts, reference, cheaper_first):
+    chosen = reference
+    for variant in cheaper_first:
+        if not verdicts[variant]["unchanged"]:
             break
-        chosen = kn
+        chosen = variant
     return chosen

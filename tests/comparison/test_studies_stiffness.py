@@ -7,7 +7,8 @@ import math
 import numpy as np
 import pytest
 
-from comparison.formulas.stiffness import chosen_stiffness, stiffness_verdicts, unchanged
+from comparison.formulas.stiffness import (chosen_stiffness, chosen_time_step_fraction,
+                                           stiffness_verdicts, unchanged)
 
 pytestmark = pytest.mark.unit
 
@@ -63,6 +64,23 @@ def test_verdicts_and_the_softest_unchanged_stiffness():
                                                1e4, ["h", "u"]), 1e4) == 1e4
 
 
+def test_the_largest_unchanged_time_step_fraction():
+    stats = _statistics({0.088: 0.0, 0.125: 0.01, 0.176: 0.08})
+    verdicts = stiffness_verdicts(stats, 0.088, ["h", "u"])
+    assert chosen_time_step_fraction(verdicts, 0.088) == 0.125
+    # every larger fraction unchanged: the largest
+    assert chosen_time_step_fraction(stiffness_verdicts(
+        _statistics({0.088: 0.0, 0.125: 0.0, 0.176: 0.01}), 0.088, ["h", "u"]), 0.088) == 0.176
+    # a larger fraction passing where a smaller one failed does not count
+    assert chosen_time_step_fraction(stiffness_verdicts(
+        _statistics({0.088: 0.0, 0.125: 0.2, 0.176: 0.0}), 0.088, ["h", "u"]), 0.088) == 0.088
+    # (kn, fraction) tuples as the variant key: the same verdicts
+    tupled = {(slope, (1e4, f)): v for (slope, f), v in stats.items()}
+    assert {f: v["unchanged"] for (_, f), v in
+            stiffness_verdicts(tupled, (1e4, 0.088), ["h", "u"]).items()} == \
+        {f: v["unchanged"] for f, v in verdicts.items()}
+
+
 def test_one_slope_changed_is_enough_and_a_missing_quantity_is_not_unchanged():
     stats = _statistics({1e4: 0.0, 3e3: 0.0})
     stats[(30.0, 3e3)]["u"] = (11.0, 0.1)
@@ -104,14 +122,35 @@ def test_the_campaign_changes_the_contact_law_only():
     assert soft.dem.seed == stiff.dem.seed != by_id["kn10000_seed2_24deg"].dem.seed
 
 
-def _written_record(folder, verdicts_unchanged=True):
+def test_time_step_variants_change_the_time_step_only():
+    from comparison.runs.studies.stiffness import stiffness_campaign
+    from dem_bridge.contact import contact_tables, time_step
+
+    campaign = stiffness_campaign([24.0], [1e4], 2, fractions=[0.088, 0.176])
+    assert [c.case_id for c in campaign.cases] == [
+        "kn10000_seed1_24deg", "kn10000_dtf0p176_seed1_24deg", "kn10000_seed2_24deg",
+        "kn10000_dtf0p176_seed2_24deg"]
+    by_id = {c.case_id: c.case for c in campaign.cases}
+    reference, coarse = by_id["kn10000_seed1_24deg"], by_id["kn10000_dtf0p176_seed1_24deg"]
+    assert reference.dem.time_step_fraction == 0.088  # the shipped case's
+    assert coarse.material == reference.material and coarse.scene == reference.scene
+    assert np.array_equal(contact_tables(coarse.material).gamman,
+                          contact_tables(reference.material).gamman)
+    assert time_step(coarse.material, coarse.dem) / time_step(reference.material, reference.dem) \
+        == pytest.approx(0.176 / 0.088, rel=1e-12)
+    assert coarse.dem.seed == reference.dem.seed != by_id["kn10000_seed2_24deg"].dem.seed
+
+
+def _written_record(folder, verdicts_unchanged=True, fractions=(None,)):
     from comparison.runs.studies.common import strict_json
 
     statistics = []
+    variants = [(kn, fractions[0]) for kn in (1e4, 3e3)] + [(1e4, f) for f in fractions[1:]]
     for slope in (24.0, 30.0):
-        for kn in (1e4, 3e3):
+        for kn, fraction in variants:
             statistics.append({
                 "slope_deg": slope, "normal_stiffness_n_m": kn, "n": 3,
+                **({} if fraction is None else {"time_step_fraction": fraction}),
                 "h": {"mean": 0.009, "se": 0.0003}, "u": {"mean": 0.4, "se": 0.01},
                 "p_max": {"mean": 450.0, "se": 20.0}, "l_dz": {"mean": 0.05, "se": None},
                 "pair_wall_time_s": {"mean": 300.0, "se": 5.0},
@@ -124,6 +163,8 @@ def _written_record(folder, verdicts_unchanged=True):
               "verdicts": [{"normal_stiffness_n_m": 3e3, "unchanged": verdicts_unchanged,
                             "checks": [{"slope_deg": 24.0, "quantity": "h",
                                         "unchanged": verdicts_unchanged}]}]}
+    if fractions[0] is not None:
+        record["reference_time_step_fraction"] = fractions[0]
     (folder / "stiffness.json").write_text(json.dumps(strict_json(record)))
     return record
 
@@ -140,8 +181,19 @@ def test_stiffness_section_from_the_records_alone(tmp_path):
     assert page.split("<h3>")[1].count("<tr") == len(record["statistics"]) + 1
 
 
+def test_a_section_with_time_step_variants_draws_them_against_the_fraction(tmp_path):
+    from comparison.report.studies.stiffness import METHOD_TIME_STEP, report_stiffness
+
+    record = _written_record(tmp_path, fractions=(0.088, 0.176))
+    page = report_stiffness(tmp_path).read_text()
+    assert page.count("<img") == 2 and (tmp_path / "time_step.png").exists()
+    assert html.escape(" ".join(METHOD_TIME_STEP.split())) in " ".join(page.split())
+    assert page.split("<h3>")[1].count("<tr") == len(record["statistics"]) + 1
+
+
 def test_the_section_describes_the_method_the_study_runs():
     from comparison.report.studies import stiffness as report
     from comparison.runs.studies import stiffness as runs
 
-    assert " ".join(report.METHOD.split()) in " ".join(runs.__doc__.split())
+    for method in (report.METHOD, report.METHOD_TIME_STEP):
+        assert " ".join(method.split()) in " ".join(runs.__doc__.split())

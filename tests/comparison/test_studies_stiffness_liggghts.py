@@ -95,3 +95,31 @@ def test_tiny_stiffness_study_runs_resumes_and_records(tmp_path, monkeypatch):
     assert {p: p.stat().st_mtime_ns for p in stamps} == stamps
     assert json.loads((out / "stiffness.json").read_text())["statistics"] == \
         record["statistics"]
+
+
+def test_a_time_step_variant_reaches_the_deck_with_the_same_contact_law(tmp_path, monkeypatch):
+    from comparison.runs.studies.stiffness import run_stiffness
+    from comparison.runs.studies.stability_dem import contact_time_reference
+
+    monkeypatch.setenv("FLUME_DEM_SETTLE_CACHE", str(tmp_path / "settled"))
+    out = tmp_path / "study"
+    result = run_stiffness(out, slopes=[30.0], stiffnesses=[], seeds=1, overrides=TINY,
+                           fractions=[0.176], report=lambda *_: None)
+    rows = pd.read_csv(out / "stiffness.csv").set_index("time_step_fraction")
+    assert sorted(rows.index) == [0.088, 0.176]
+    assert (rows["status"] == "finished").all(), rows.get("failure")
+    decks = {f: out / "cases" / rows.loc[f, "case_id"] / "obstacle" / "liggghts" / "in.flow"
+             for f in rows.index}
+    from cases import load_case
+    reference = contact_time_reference(load_case("grain_avalanche_2d").material)
+    for fraction, deck in decks.items():
+        assert _deck_time_step(deck) == pytest.approx(fraction * reference, rel=1e-8)
+    # the same contact law in both decks: only the time step differs
+    for name in ("kn", "kt", "gamman"):
+        assert _deck_values(decks[0.088], name) == _deck_values(decks[0.176], name)
+    # about half the steps for twice the time step
+    assert rows.loc[0.176, "undisturbed_atom_steps"] / rows.loc[0.088, "undisturbed_atom_steps"] \
+        == pytest.approx(0.5, rel=0.1)
+    assert result["reference_time_step_fraction"] == 0.088
+    assert [v["time_step_fraction"] for v in result["verdicts"]] == [0.176]
+    assert result["chosen_time_step_fraction"] == 0.088  # one seed decides nothing

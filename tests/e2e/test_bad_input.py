@@ -83,6 +83,8 @@ CASES = [
     ("stiffness-kn-0", lambda t: ["study", "stiffness", "--stiffnesses", "1e4,0"], 2, ["--stiffnesses", "> 0 N/m"]),
     ("stiffness-kn-text", lambda t: ["study", "stiffness", "--stiffnesses", "soft"], 2, ["--stiffnesses", "'soft'", "numbers"]),
     ("stiffness-seeds-0", lambda t: ["study", "stiffness", "--seeds", "0"], 2, ["--seeds"]),
+    ("stiffness-time-step-fraction-0", lambda t: ["study", "stiffness", "--time-step-fractions", "0.176,0"], 2, ["--time-step-fractions", "'0.176,0'", "at most 1"]),
+    ("stiffness-workers-0", lambda t: ["study", "stiffness", "--workers", "0"], 2, ["--workers", "'0'", ">= 1"]),
     ("stiffness-threads-0", lambda t: ["study", "stiffness", "--threads", "0"], 2, ["--threads"]),
     ("stiffness-out-is-file", lambda t: ["study", "stiffness", "--out", _file(t)], 2, ["--out", "existing file"]),
     ("check-dimension-seeds-1", lambda t: ["check", "dimension", "--seeds", "1", "--out", str(t / "d")], 2, ["--seeds", "two"]),

@@ -1,5 +1,6 @@
-"""`flume study stiffness`: whether a softer DEM normal stiffness kn leaves the grain
-pair's results unchanged, so that its larger time step can be used.
+"""`flume study stiffness`: whether a softer DEM normal stiffness kn, or a longer time
+step at the study's kn, leaves the grain pair's results unchanged, so that fewer steps
+can be used.
 
 The scene is the quick campaign's grain group (cases/campaigns/quick.toml: the 2D
 avalanche on a small flume, a 40 d x 50 d reservoir through an 18 d aperture, the wall
@@ -22,11 +23,19 @@ wall position, P_max (p_max_pa.global) and the dead-zone length L_DZ
 (comparison.runs.ensemble.ensemble_statistics); the verdict per kn and the chosen kn:
 comparison.formulas.stiffness.
 
-Records: stiffness.csv (one row per slope, kn, seed: the quantities, time step,
+Time-step variants (`--time-step-fractions`): the reference kn, its contact law
+unchanged, and dem.time_step_fraction set, the time step dt = fraction * sqrt(m_min / kn);
+only the integration of the same contacts is coarser. They run beside the kn variants
+with the same seeds, and the chosen fraction is the largest one unchanged in every
+quantity at every slope, every fraction below it unchanged too
+(comparison.formulas.stiffness.chosen_time_step_fraction).
+
+Records: stiffness.csv (one row per slope, variant, seed: the quantities, time step,
 atom-steps and wall time of each run; the pair's wall time leaves out the reservoir's
 settle, which one (kn, seed) runs once for every slope and caches), stiffness.json
-(statistics, verdicts, the chosen kn, the machine), from which
-comparison.report.studies.stiffness draws stiffness.png and section.html.
+(statistics, verdicts, the chosen kn and fraction, the machine), from which
+comparison.report.studies.stiffness draws stiffness.png (and time_step.png with
+time-step variants) and section.html.
 """
 import json
 import math
@@ -37,7 +46,7 @@ from cases.campaign import campaign_from_dict, campaign_group
 from cases.run_record import RunRecordError, read_run_record
 from cases.seeds import base_seed, ensemble_seeds
 from comparison.formulas.stiffness import (RELATIVE, SIGMAS, chosen_stiffness,
-                                           stiffness_verdicts)
+                                           chosen_time_step_fraction, stiffness_verdicts)
 from comparison.measurement.machine import machine_facts, machine_line
 from comparison.runs.campaign import case_folder, case_state, run_campaign
 from comparison.runs.ensemble import ensemble_statistics, flatten
@@ -81,22 +90,46 @@ def study_seeds(count):
     return ensemble_seeds(base_seed(load_case(scene_group()["case"])), int(count))
 
 
-def stiffness_campaign(slopes, stiffnesses, seeds, overrides=None):
-    """The study's Campaign: one case per (seed, kn [N/m], slope [deg]), seed-major so that
-    a study cut short has whole seeds; case ids kn<kn>_seed<k>_<slope>deg. overrides: more
-    case-file tables merged over the scene's (tests shorten the run with them)."""
+def reference_contact():
+    """(kn [N/m], time-step fraction) of the scene's case: the study's reference."""
+    case = load_case(scene_group()["case"])
+    return float(case.material.normal_stiffness), float(case.dem.time_step_fraction)
+
+
+def study_variants(stiffnesses, fractions=()):
+    """The variants (kn [N/m], time-step fraction) of a study, in run order: each listed kn
+    at the reference fraction, then each listed fraction other than the reference at the
+    reference kn."""
+    kn_ref, fraction_ref = reference_contact()
+    return ([(float(kn), fraction_ref) for kn in stiffnesses] +
+            [(kn_ref, float(f)) for f in sorted({float(f) for f in fractions} - {fraction_ref})])
+
+
+def stiffness_campaign(slopes, stiffnesses, seeds, overrides=None, fractions=()):
+    """The study's Campaign: one case per (seed, variant, slope [deg]), seed-major so that
+    a study cut short has whole seeds; variants: study_variants(stiffnesses [N/m],
+    fractions). Case ids kn<kn>_seed<k>_<slope>deg (the ids of studies written before the
+    time-step variants), kn<kn>_dtf<fraction>_seed<k>_<slope>deg for a time-step variant.
+    overrides: more case-file tables merged over the scene's (tests shorten the run with
+    them)."""
     group = scene_group()
     base = _merge(group.get("overrides", {}), overrides or {})
+    fraction_ref = reference_contact()[1]
     groups = []
     for k, seed in enumerate(study_seeds(seeds), start=1):
-        for kn in stiffnesses:
+        for kn, fraction in study_variants(stiffnesses, fractions):
+            dem = {"seed": int(seed)}
+            name = f"kn{_label(kn)}_seed{k}"
+            if fraction != fraction_ref:
+                dem["time_step_fraction"] = fraction
+                name = f"kn{_label(kn)}_dtf{_label(fraction)}_seed{k}"
             groups.append({
-                "name": f"kn{_label(kn)}_seed{k}", "case": group["case"],
+                "name": name, "case": group["case"],
                 "slopes_deg": [float(s) for s in slopes],
                 "overrides": _merge(base, {
                     "material": {"normal_stiffness_n_m": float(kn),
                                  "tangential_stiffness_n_m": TANGENTIAL_OVER_NORMAL * float(kn)},
-                    "dem": {"seed": int(seed)}})})
+                    "dem": dem})})
     return campaign_from_dict({"name": "stiffness", "group": groups,
                                "execution": {"workers": 1, "threads_per_case": 1}})
 
@@ -134,6 +167,7 @@ def collect_rows(campaign, out):
         row = {"case_id": entry.case_id, "slope_deg": entry.case.scene.slope_deg,
                "normal_stiffness_n_m": material.normal_stiffness,
                "tangential_stiffness_n_m": material.tangential_stiffness,
+               "time_step_fraction": entry.case.dem.time_step_fraction,
                "seed_index": int(entry.group.rsplit("_seed", 1)[1]),
                "seed": entry.case.dem.seed, "status": state}
         summary = (flatten(json.loads((folder / "summary.json").read_text()))
@@ -155,15 +189,19 @@ def collect_rows(campaign, out):
     return rows
 
 
+def _variant(row):
+    return (row["normal_stiffness_n_m"], row["time_step_fraction"])
+
+
 def statistics_of(rows):
-    """{(slope, kn): {quantity: (mean, se), ..., "n": finished seeds, wall times}} over
-    the finished rows (ensemble_statistics: sample standard deviation, se = std /
-    sqrt(n))."""
+    """{(slope, (kn, fraction)): {quantity: (mean, se), ..., "n": finished seeds, wall
+    times}} over the finished rows (ensemble_statistics: sample standard deviation, se =
+    std / sqrt(n))."""
     out = {}
-    keys = sorted({(r["slope_deg"], r["normal_stiffness_n_m"]) for r in rows})
-    for slope, kn in keys:
+    keys = sorted({(r["slope_deg"], _variant(r)) for r in rows})
+    for slope, variant in keys:
         finished = [r for r in rows if r["slope_deg"] == slope and
-                    r["normal_stiffness_n_m"] == kn and r["status"] == "finished"]
+                    _variant(r) == variant and r["status"] == "finished"]
         numeric = ensemble_statistics(
             [{k: v for k, v in r.items() if isinstance(v, (int, float))}
              for r in finished])["numeric"]
@@ -171,45 +209,64 @@ def statistics_of(rows):
         for name in list(QUANTITIES) + list(COSTS):
             stats = numeric.get(name)
             entry[name] = ((stats["mean"], stats["sem"]) if stats else (math.nan, math.nan))
-        out[(slope, kn)] = entry
+        out[(slope, variant)] = entry
     return out
+
+
+def _variant_text(variant, fraction_ref):
+    kn, fraction = variant
+    return f"kn {kn:g} N/m" + ("" if fraction == fraction_ref else
+                               f", time-step fraction {fraction:g}")
 
 
 def run_stiffness(out, slopes=DEFAULT_SLOPES_DEG, stiffnesses=DEFAULT_STIFFNESSES_N_M,
                   seeds=DEFAULT_SEEDS, threads=1, overrides=None, progress=False,
-                  report=print):
+                  report=print, fractions=(), workers=1):
     """Run (or resume) the study into out and write its records (module docstring);
-    returns the stiffness.json dict. The reference kn is the scene case's own (the
-    study's); it is run whether listed or not."""
+    returns the stiffness.json dict. The reference (kn, time-step fraction) is the scene
+    case's own (the study's); it is run whether listed or not. fractions: time-step
+    fractions run at the reference kn; workers: cases run side by side (one LIGGGHTS run
+    of `threads` ranks each)."""
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
-    reference = float(load_case(scene_group()["case"]).material.normal_stiffness)
+    reference, fraction_ref = reference_contact()
     stiffnesses = sorted({float(k) for k in stiffnesses} | {reference}, reverse=True)
+    fractions = sorted({float(f) for f in fractions} | {fraction_ref})
     slopes = [float(s) for s in slopes]
     facts = machine_facts(threads)
     report(machine_line(facts))
-    campaign = stiffness_campaign(slopes, stiffnesses, seeds, overrides)
-    run_campaign(campaign, out, workers=1, threads=threads, progress=progress, report=report)
+    campaign = stiffness_campaign(slopes, stiffnesses, seeds, overrides, fractions)
+    run_campaign(campaign, out, workers=workers, threads=threads, progress=progress,
+                 report=report)
     rows = collect_rows(campaign, out)
     write_table(out / "stiffness.csv", rows)
     statistics = statistics_of(rows)
-    verdicts = stiffness_verdicts(statistics, reference, list(QUANTITIES))
-    chosen = chosen_stiffness(verdicts, reference)
+    verdicts = stiffness_verdicts(statistics, (reference, fraction_ref), list(QUANTITIES))
+    chosen = chosen_stiffness({kn: v for (kn, f), v in verdicts.items() if f == fraction_ref},
+                              reference)
+    chosen_fraction = chosen_time_step_fraction(
+        {f: v for (kn, f), v in verdicts.items() if kn == reference}, fraction_ref)
     lines = []
-    for (slope, kn), entry in statistics.items():
-        lines.append(f"{slope:g} deg, kn {kn:g} N/m ({entry['n']} seeds): " + ", ".join(
+    for (slope, variant), entry in statistics.items():
+        lines.append(f"{slope:g} deg, {_variant_text(variant, fraction_ref)} "
+                     f"({entry['n']} seeds): " + ", ".join(
             f"{name} {entry[name][0]:.4g} +- {entry[name][1]:.2g} {QUANTITIES[name][1]}"
             for name in QUANTITIES) + f", pair {entry['pair_wall_time_s'][0]:.4g} s, "
             f"{entry['pair_atom_steps'][0]:.3g} atom-steps, time step "
             f"{entry['undisturbed_time_step_s'][0]:.3g} s")
-    for kn, verdict in verdicts.items():
+    for variant, verdict in verdicts.items():
         failed = [f"{c['quantity']} at {c['slope_deg']:g} deg "
                   f"({100 * c['relative_difference']:+.1f} %)"
                   for c in verdict["checks"] if not c["unchanged"]]
-        lines.append(f"kn {kn:g} N/m: " + ("unchanged" if verdict["unchanged"] else
-                                           "changed or undecided: " + ", ".join(failed)))
+        lines.append(f"{_variant_text(variant, fraction_ref)}: " + (
+            "unchanged" if verdict["unchanged"] else
+            "changed or undecided: " + ", ".join(failed)))
     lines.append(f"chosen kn: {chosen:g} N/m" + (" (the study's)" if chosen == reference
                                                  else f" (the study's is {reference:g})"))
+    if len(fractions) > 1:
+        lines.append(f"chosen time-step fraction: {chosen_fraction:g}" + (
+            " (the case's)" if chosen_fraction == fraction_ref
+            else f" (the case's is {fraction_ref:g})"))
     failed_cases = [r["case_id"] for r in rows if r["status"] != "finished"]
     if failed_cases:
         lines.append(f"not finished: {', '.join(failed_cases)}")
@@ -218,17 +275,21 @@ def run_stiffness(out, slopes=DEFAULT_SLOPES_DEG, stiffnesses=DEFAULT_STIFFNESSE
     result = {
         "study": "stiffness", "scene": f"{SCENE_CAMPAIGN}.toml group {SCENE_GROUP!r}",
         "slopes_deg": slopes, "stiffnesses_n_m": stiffnesses, "seeds": int(seeds),
-        "reference_stiffness_n_m": reference, "overrides": overrides or {},
+        "reference_stiffness_n_m": reference, "time_step_fractions": fractions,
+        "reference_time_step_fraction": fraction_ref, "overrides": overrides or {},
         "rule": f"unchanged: |difference| <= {SIGMAS:g} sqrt(se_ref^2 + se_var^2) and "
                 f"<= {100 * RELATIVE:g} % of the reference mean, every quantity at every slope",
         "quantities": {name: {"summary_key": key, "unit": unit}
                        for name, (key, unit) in QUANTITIES.items()},
-        "statistics": [{"slope_deg": slope, "normal_stiffness_n_m": kn, "n": entry["n"],
+        "statistics": [{"slope_deg": slope, "normal_stiffness_n_m": kn,
+                        "time_step_fraction": fraction, "n": entry["n"],
                         **{name: {"mean": entry[name][0], "se": entry[name][1]}
                            for name in list(QUANTITIES) + list(COSTS)}}
-                       for (slope, kn), entry in statistics.items()],
-        "verdicts": [{"normal_stiffness_n_m": kn, **v} for kn, v in verdicts.items()],
-        "chosen_stiffness_n_m": chosen, "findings": lines, "machine": facts,
+                       for (slope, (kn, fraction)), entry in statistics.items()],
+        "verdicts": [{"normal_stiffness_n_m": kn, "time_step_fraction": fraction, **v}
+                     for (kn, fraction), v in verdicts.items()],
+        "chosen_stiffness_n_m": chosen, "chosen_time_step_fraction": chosen_fraction,
+        "findings": lines, "machine": facts,
         "threads_per_case": threads}
     write_json(out / "stiffness.json", strict_json(result))
     report(f"results folder: {out}")
