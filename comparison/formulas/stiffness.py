@@ -77,11 +77,16 @@ def chosen_stiffness(verdicts, reference_stiffness):
                                       reverse=True))
 
 
-def chosen_time_step_fraction(verdicts, reference_fraction):
+def chosen_time_step_fraction(verdicts, reference_fraction, collisions_pass=None):
     """The largest time-step fraction (dt / sqrt(m_min / kn)) that is unchanged in every
     quantity at every slope, walking up from the reference: as for chosen_stiffness, a
     fraction counts only when every fraction between it and the reference is unchanged
-    too. verdicts: {fraction: verdict} at the reference kn. The reference when none is."""
+    too. verdicts: {fraction: verdict} at the reference kn; collisions_pass: {fraction:
+    bool}, whether its binary collisions keep the restitution (a fraction missing from it
+    or False stops the walk); None: not checked. The reference when none counts."""
+    if collisions_pass is not None:
+        verdicts = {f: {**v, "unchanged": v["unchanged"] and bool(collisions_pass.get(f))}
+                    for f, v in verdicts.items()}
     return _cheapest_unchanged(verdicts, reference_fraction,
                                sorted(f for f in verdicts if f > reference_fraction))
 

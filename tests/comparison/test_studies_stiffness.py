@@ -74,6 +74,14 @@ def test_the_largest_unchanged_time_step_fraction():
     # a larger fraction passing where a smaller one failed does not count
     assert chosen_time_step_fraction(stiffness_verdicts(
         _statistics({0.088: 0.0, 0.125: 0.2, 0.176: 0.0}), 0.088, ["h", "u"]), 0.088) == 0.088
+    # a fraction whose collisions lose the restitution stops the walk, as does one not
+    # checked
+    flat = stiffness_verdicts(_statistics({0.088: 0.0, 0.125: 0.0, 0.176: 0.0}), 0.088,
+                              ["h", "u"])
+    assert chosen_time_step_fraction(flat, 0.088, {0.125: True, 0.176: True}) == 0.176
+    assert chosen_time_step_fraction(flat, 0.088, {0.125: True, 0.176: False}) == 0.125
+    assert chosen_time_step_fraction(flat, 0.088, {0.125: False, 0.176: True}) == 0.088
+    assert chosen_time_step_fraction(flat, 0.088, {0.176: True}) == 0.088
     # (kn, fraction) tuples as the variant key: the same verdicts
     tupled = {(slope, (1e4, f)): v for (slope, f), v in stats.items()}
     assert {f: v["unchanged"] for (_, f), v in

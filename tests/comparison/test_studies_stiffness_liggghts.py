@@ -123,3 +123,6 @@ def test_a_time_step_variant_reaches_the_deck_with_the_same_contact_law(tmp_path
     assert result["reference_time_step_fraction"] == 0.088
     assert [v["time_step_fraction"] for v in result["verdicts"]] == [0.176]
     assert result["chosen_time_step_fraction"] == 0.088  # one seed decides nothing
+    # the collision check ran at both fractions
+    assert sorted(c["time_step_fraction"] for c in result["collisions"]) == [0.088, 0.176]
+    assert all(0.0 <= c["restitution_max_abs_error"] < 0.2 for c in result["collisions"])

@@ -45,7 +45,9 @@ METHOD_TIME_STEP = (
     "unchanged, and dem.time_step_fraction set, the time step dt = fraction * sqrt(m_min / "
     "kn); only the integration of the same contacts is coarser. They run beside the kn "
     "variants with the same seeds, and the chosen fraction is the largest one unchanged in "
-    "every quantity at every slope, every fraction below it unchanged too "
+    "every quantity at every slope whose head-on collisions also keep the restitution "
+    "within 0.03 (comparison.runs.studies.stability_dem, every contact pair of the "
+    "material), every fraction below it passing both too "
     "(comparison.formulas.stiffness.chosen_time_step_fraction).")
 # axis of each figure: the variant's key in stiffness.json, its label, log scale
 AXES = {"stiffness": ("normal_stiffness_n_m", "normal stiffness kn [N/m]", True),

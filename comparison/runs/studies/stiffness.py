@@ -27,8 +27,9 @@ Time-step variants (`--time-step-fractions`): the reference kn, its contact law
 unchanged, and dem.time_step_fraction set, the time step dt = fraction * sqrt(m_min / kn);
 only the integration of the same contacts is coarser. They run beside the kn variants
 with the same seeds, and the chosen fraction is the largest one unchanged in every
-quantity at every slope, every fraction below it unchanged too
-(comparison.formulas.stiffness.chosen_time_step_fraction).
+quantity at every slope whose head-on collisions also keep the restitution within 0.03
+(comparison.runs.studies.stability_dem, every contact pair of the material), every
+fraction below it passing both too (comparison.formulas.stiffness.chosen_time_step_fraction).
 
 Records: stiffness.csv (one row per slope, variant, seed: the quantities, time step,
 atom-steps and wall time of each run; the pair's wall time leaves out the reservoir's
@@ -51,6 +52,7 @@ from comparison.measurement.machine import machine_facts, machine_line
 from comparison.runs.campaign import case_folder, case_state, run_campaign
 from comparison.runs.ensemble import ensemble_statistics, flatten
 from comparison.runs.studies.common import strict_json, write_json, write_table
+from comparison.runs.studies.stability_dem import dem_time_step_scan
 
 SCENE_CAMPAIGN = "quick"
 SCENE_GROUP = "grain"
@@ -213,6 +215,19 @@ def statistics_of(rows):
     return out
 
 
+def _collision_checks(out, fractions):
+    """{fraction: {"passes", "restitution_max_abs_error", "worst_pair"}}: the head-on
+    collisions of the scene case's material at each time-step fraction (cached in
+    out/collisions)."""
+    case = load_case(scene_group()["case"])
+    records, _, _ = dem_time_step_scan(out / "collisions", case, fractions,
+                                       report=lambda *_: None)
+    return {r["params"]["time_step_fraction"]: {
+        "passes": bool(r["passes"]),
+        "restitution_max_abs_error": r.get("restitution_max_abs_error", math.nan),
+        "worst_pair": r.get("worst_pair", "")} for r in records}
+
+
 def _variant_text(variant, fraction_ref):
     kn, fraction = variant
     return f"kn {kn:g} N/m" + ("" if fraction == fraction_ref else
@@ -244,8 +259,10 @@ def run_stiffness(out, slopes=DEFAULT_SLOPES_DEG, stiffnesses=DEFAULT_STIFFNESSE
     verdicts = stiffness_verdicts(statistics, (reference, fraction_ref), list(QUANTITIES))
     chosen = chosen_stiffness({kn: v for (kn, f), v in verdicts.items() if f == fraction_ref},
                               reference)
+    collisions = _collision_checks(out, fractions) if len(fractions) > 1 else {}
     chosen_fraction = chosen_time_step_fraction(
-        {f: v for (kn, f), v in verdicts.items() if kn == reference}, fraction_ref)
+        {f: v for (kn, f), v in verdicts.items() if kn == reference}, fraction_ref,
+        {f: c["passes"] for f, c in collisions.items()})
     lines = []
     for (slope, variant), entry in statistics.items():
         lines.append(f"{slope:g} deg, {_variant_text(variant, fraction_ref)} "
@@ -263,6 +280,11 @@ def run_stiffness(out, slopes=DEFAULT_SLOPES_DEG, stiffnesses=DEFAULT_STIFFNESSE
             "changed or undecided: " + ", ".join(failed)))
     lines.append(f"chosen kn: {chosen:g} N/m" + (" (the study's)" if chosen == reference
                                                  else f" (the study's is {reference:g})"))
+    for fraction, check in collisions.items():
+        lines.append(f"time-step fraction {fraction:g}: binary collisions "
+                     + ("keep" if check["passes"] else "do not keep")
+                     + f" the restitution (worst error {check['restitution_max_abs_error']:.3f}"
+                     f", {check['worst_pair']})")
     if len(fractions) > 1:
         lines.append(f"chosen time-step fraction: {chosen_fraction:g}" + (
             " (the case's)" if chosen_fraction == fraction_ref
@@ -289,6 +311,7 @@ def run_stiffness(out, slopes=DEFAULT_SLOPES_DEG, stiffnesses=DEFAULT_STIFFNESSE
         "verdicts": [{"normal_stiffness_n_m": kn, "time_step_fraction": fraction, **v}
                      for (kn, fraction), v in verdicts.items()],
         "chosen_stiffness_n_m": chosen, "chosen_time_step_fraction": chosen_fraction,
+        "collisions": [{"time_step_fraction": f, **c} for f, c in collisions.items()],
         "findings": lines, "machine": facts,
         "threads_per_case": threads}
     write_json(out / "stiffness.json", strict_json(result))
