@@ -32,6 +32,18 @@ def unchanged(reference_mean, reference_se, variant_mean, variant_se, sigmas=SIG
     return difference <= sigmas * noise and difference <= relative * abs(reference_mean)
 
 
+def resolved(reference_mean, reference_se, variant_mean, variant_se, sigmas=SIGMAS):
+    """True when the seeds resolve a difference: |m_var - m_ref| > `sigmas` standard errors
+    of the difference (a change, whatever its size). A quantity neither unchanged nor
+    resolved is undecided: within the seeds' noise, but that noise is wider than the
+    relative bound. Any non-finite input gives False."""
+    values = (reference_mean, reference_se, variant_mean, variant_se)
+    if not all(isinstance(v, (int, float)) and math.isfinite(v) for v in values):
+        return False
+    return abs(variant_mean - reference_mean) > sigmas * math.sqrt(reference_se ** 2
+                                                                   + variant_se ** 2)
+
+
 def stiffness_verdicts(statistics, reference_stiffness, quantities, sigmas=SIGMAS,
                        relative=RELATIVE):
     """Per stiffness kn [N/m] (or any other variant key: the study also keys a variant
@@ -61,9 +73,10 @@ def stiffness_verdicts(statistics, reference_stiffness, quantities, sigmas=SIGMA
                     "difference": difference,
                     "relative_difference": difference / m_ref if m_ref else math.nan,
                     "noise": math.sqrt(se_ref ** 2 + se_var ** 2),
-                    "unchanged": unchanged(m_ref, se_ref, m_var, se_var, sigmas, relative)})
+                    "unchanged": unchanged(m_ref, se_ref, m_var, se_var, sigmas, relative),
+                    "resolved": resolved(m_ref, se_ref, m_var, se_var, sigmas)})
         verdicts[kn] = {"unchanged": bool(checks) and all(c["unchanged"] for c in checks),
-                        "checks": checks}
+                        "changed": any(c["resolved"] for c in checks), "checks": checks}
     return verdicts
 
 

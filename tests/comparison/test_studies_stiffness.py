@@ -64,6 +64,22 @@ def test_verdicts_and_the_softest_unchanged_stiffness():
                                                1e4, ["h", "u"]), 1e4) == 1e4
 
 
+def test_a_difference_the_seeds_resolve_is_a_change_and_a_noisy_one_is_undecided():
+    from comparison.formulas.stiffness import resolved
+
+    # 3 on 100 with noise 1.41: resolved (and not unchanged)
+    assert resolved(100.0, 1.0, 103.0, 1.0) and not unchanged(100.0, 1.0, 103.0, 1.0)
+    # 10 % within a noise of 14: neither unchanged nor resolved, i.e. undecided
+    assert not resolved(100.0, 10.0, 110.0, 10.0) and not unchanged(100.0, 10.0, 110.0, 10.0)
+    assert not resolved(100.0, math.nan, 150.0, 1.0)
+    stats = _statistics({1e4: 0.0, 3e3: 0.0, 1e3: 0.0})
+    stats[(24.0, 3e3)]["h"] = (11.0, 0.1)  # +10 %, 7 standard errors
+    stats[(24.0, 1e3)]["h"] = (11.0, 1.0)  # +10 %, 0.7 standard errors
+    verdicts = stiffness_verdicts(stats, 1e4, ["h", "u"])
+    assert verdicts[3e3]["changed"] and not verdicts[3e3]["unchanged"]
+    assert not verdicts[1e3]["changed"] and not verdicts[1e3]["unchanged"]
+
+
 def test_the_largest_unchanged_time_step_fraction():
     stats = _statistics({0.088: 0.0, 0.125: 0.01, 0.176: 0.08})
     verdicts = stiffness_verdicts(stats, 0.088, ["h", "u"])
@@ -134,18 +150,21 @@ def test_time_step_variants_change_the_time_step_only():
     from comparison.runs.studies.stiffness import stiffness_campaign
     from dem_bridge.contact import contact_tables, time_step
 
-    campaign = stiffness_campaign([24.0], [1e4], 2, fractions=[0.088, 0.176])
+    from cases import load_case
+
+    shipped = load_case("grain_avalanche_2d").dem.time_step_fraction
+    campaign = stiffness_campaign([24.0], [1e4], 2, fractions=[shipped, 0.176])
     assert [c.case_id for c in campaign.cases] == [
         "kn10000_seed1_24deg", "kn10000_dtf0p176_seed1_24deg", "kn10000_seed2_24deg",
         "kn10000_dtf0p176_seed2_24deg"]
     by_id = {c.case_id: c.case for c in campaign.cases}
     reference, coarse = by_id["kn10000_seed1_24deg"], by_id["kn10000_dtf0p176_seed1_24deg"]
-    assert reference.dem.time_step_fraction == 0.088  # the shipped case's
+    assert reference.dem.time_step_fraction == shipped
     assert coarse.material == reference.material and coarse.scene == reference.scene
     assert np.array_equal(contact_tables(coarse.material).gamman,
                           contact_tables(reference.material).gamman)
     assert time_step(coarse.material, coarse.dem) / time_step(reference.material, reference.dem) \
-        == pytest.approx(0.176 / 0.088, rel=1e-12)
+        == pytest.approx(0.176 / shipped, rel=1e-12)
     assert coarse.dem.seed == reference.dem.seed != by_id["kn10000_seed2_24deg"].dem.seed
 
 

@@ -105,24 +105,25 @@ def test_a_time_step_variant_reaches_the_deck_with_the_same_contact_law(tmp_path
     out = tmp_path / "study"
     result = run_stiffness(out, slopes=[30.0], stiffnesses=[], seeds=1, overrides=TINY,
                            fractions=[0.176], report=lambda *_: None)
+    from cases import load_case
+    shipped = load_case("grain_avalanche_2d").dem.time_step_fraction
     rows = pd.read_csv(out / "stiffness.csv").set_index("time_step_fraction")
-    assert sorted(rows.index) == [0.088, 0.176]
+    assert sorted(rows.index) == [shipped, 0.176]
     assert (rows["status"] == "finished").all(), rows.get("failure")
     decks = {f: out / "cases" / rows.loc[f, "case_id"] / "obstacle" / "liggghts" / "in.flow"
              for f in rows.index}
-    from cases import load_case
     reference = contact_time_reference(load_case("grain_avalanche_2d").material)
     for fraction, deck in decks.items():
         assert _deck_time_step(deck) == pytest.approx(fraction * reference, rel=1e-8)
     # the same contact law in both decks: only the time step differs
     for name in ("kn", "kt", "gamman"):
-        assert _deck_values(decks[0.088], name) == _deck_values(decks[0.176], name)
-    # about half the steps for twice the time step
-    assert rows.loc[0.176, "undisturbed_atom_steps"] / rows.loc[0.088, "undisturbed_atom_steps"] \
-        == pytest.approx(0.5, rel=0.1)
-    assert result["reference_time_step_fraction"] == 0.088
+        assert _deck_values(decks[shipped], name) == _deck_values(decks[0.176], name)
+    # the steps go as 1 / dt
+    assert rows.loc[0.176, "undisturbed_atom_steps"] / rows.loc[shipped, "undisturbed_atom_steps"] \
+        == pytest.approx(shipped / 0.176, rel=0.1)
+    assert result["reference_time_step_fraction"] == shipped
     assert [v["time_step_fraction"] for v in result["verdicts"]] == [0.176]
-    assert result["chosen_time_step_fraction"] == 0.088  # one seed decides nothing
+    assert result["chosen_time_step_fraction"] == shipped  # one seed decides nothing
     # the collision check ran at both fractions
-    assert sorted(c["time_step_fraction"] for c in result["collisions"]) == [0.088, 0.176]
+    assert sorted(c["time_step_fraction"] for c in result["collisions"]) == [shipped, 0.176]
     assert all(0.0 <= c["restitution_max_abs_error"] < 0.2 for c in result["collisions"])

@@ -273,11 +273,16 @@ def run_stiffness(out, slopes=DEFAULT_SLOPES_DEG, stiffnesses=DEFAULT_STIFFNESSE
             f"{entry['undisturbed_time_step_s'][0]:.3g} s")
     for variant, verdict in verdicts.items():
         failed = [f"{c['quantity']} at {c['slope_deg']:g} deg "
-                  f"({100 * c['relative_difference']:+.1f} %)"
+                  f"({100 * c['relative_difference']:+.1f} %, "
+                  f"{abs(c['difference']) / c['noise'] if c['noise'] else math.nan:.1f} "
+                  f"standard errors{', resolved' if c['resolved'] else ''})"
                   for c in verdict["checks"] if not c["unchanged"]]
-        lines.append(f"{_variant_text(variant, fraction_ref)}: " + (
-            "unchanged" if verdict["unchanged"] else
-            "changed or undecided: " + ", ".join(failed)))
+        state = ("unchanged" if verdict["unchanged"] else
+                 "changed" if verdict["changed"] else
+                 "undecided (every difference within the seeds' noise, which is wider "
+                 "than the relative bound)")
+        lines.append(f"{_variant_text(variant, fraction_ref)}: {state}"
+                     + (": " + ", ".join(failed) if failed else ""))
     lines.append(f"chosen kn: {chosen:g} N/m" + (" (the study's)" if chosen == reference
                                                  else f" (the study's is {reference:g})"))
     for fraction, check in collisions.items():
