@@ -99,6 +99,13 @@ def test_tiny_2d_pair_starts_the_obstacle_run_from_the_saved_state(make_tiny_pla
     d = case.material.mean_diameter
     for axis in ("x", "z"):
         assert np.max(np.abs(before[axis] - later[axis])) < 1e-3 * d
+    # and at the first sample after the state the grains' kinetic energy is the
+    # undisturbed run's to round-off: positions, velocities and spins carried over (the
+    # walls' lost tangential histories moved it too little to see here; the log says those)
+    energy = [pd.read_csv(run / "sensors" / "grains.csv").set_index("time_s")["kinetic_energy_j"]
+              for run in (undisturbed, obstacle)]
+    first = energy[1].index[energy[1].index > facts["time_s"] + 1e-12].min()
+    assert energy[1][first] == pytest.approx(energy[0][first], rel=1e-8)
     # the copied records cover the whole run, as a run from t = 0
     front = pd.read_csv(obstacle / "sensors" / "front.csv")
     assert front["time_s"].min() == pytest.approx(0.0, abs=1e-12)
