@@ -14,7 +14,8 @@ relative changes of material parameters:
     [[group]]
     name = "mud"
     case = "mud_flume"       # shipped case name, or a path relative to this file
-    slopes_deg = [6.0, 12.0]
+    slopes_deg = [6.0, 12.0] # or, for grains, calibrated_slopes = 9: that many slopes
+                             # spread evenly over the range the case's calibration chose
     seeds = 1                # ensemble members per slope (dem.seed or sph.realization_seed)
     obstacle_height_m = 0.03 # optional: a fixed obstacle, no undisturbed run
     [group.overrides.sph]    # any case-file table: merged key by key, then checked
@@ -32,8 +33,8 @@ from .case import case_from_dict, read_toml_file, shipped_case_path
 from .fields import CaseError, check_name, shown
 from .seeds import base_seed, ensemble_seeds
 
-GROUP_KEYS = {"name", "case", "slopes_deg", "seeds", "obstacle_height_m", "overrides",
-              "material_factors", "material_factor_slopes_deg"}
+GROUP_KEYS = {"name", "case", "slopes_deg", "calibrated_slopes", "seeds", "obstacle_height_m",
+              "overrides", "material_factors", "material_factor_slopes_deg"}
 TOP_KEYS = {"name", "description", "execution", "group"}
 EXECUTION_KEYS = {"workers", "threads_per_case"}
 OVERRIDE_TABLES = {"material", "scene", "sph", "dem", "run"}
@@ -127,6 +128,32 @@ def _label(value):
     return f"{value:g}".replace(".", "p").replace("-", "m")
 
 
+MAX_CALIBRATED_SLOPES = 100
+
+
+def calibrated_slopes(case, group, context):
+    """The slopes [deg] of a group's `calibrated_slopes = N`: N slopes evenly over the
+    campaign slope range stored with the case's grain calibration (material.campaign_slope_
+    min_deg to _max_deg, both ends included; N = 1: the middle), to 0.01 deg, so that a
+    new calibration moves the campaign with it."""
+    key = f"{context}.calibrated_slopes"
+    if "slopes_deg" in group:
+        raise CaseError(f"{context}: slopes_deg and calibrated_slopes both given; allowed: one "
+                        f"of them")
+    count = _whole(group["calibrated_slopes"], key, 1, MAX_CALIBRATED_SLOPES)
+    material = case.material
+    low = getattr(material, "campaign_slope_min_deg", None)
+    high = getattr(material, "campaign_slope_max_deg", None)
+    if low is None or high is None:
+        raise CaseError(f"{key} = {count}: the case's material has no calibrated slope range "
+                        f"(material.campaign_slope_min_deg / campaign_slope_max_deg, written "
+                        f"by `flume calibrate CASE --store` for grains); allowed: slopes_deg "
+                        f"= [...] instead")
+    if count == 1:
+        return [round(0.5 * (low + high), 2)]
+    return [round(low + (high - low) * i / (count - 1), 2) for i in range(count)]
+
+
 def _group_cases(group, folder, index):
     context = f"group[{index}]"
     _check_keys(group, GROUP_KEYS, context)
@@ -152,8 +179,11 @@ def _group_cases(group, folder, index):
                         f"case {group['case']!r}: a campaign pair sets the obstacle to H = h / "
                         f"0.86 from its undisturbed run; allowed: leave it out, or give the "
                         f"group obstacle_height_m for a fixed obstacle")
-    slopes = _numbers(group.get("slopes_deg", [base.scene.slope_deg]), f"{context}.slopes_deg",
-                      *SLOPE_RANGE_DEG)
+    if "calibrated_slopes" in group:
+        slopes = calibrated_slopes(base, group, context)
+    else:
+        slopes = _numbers(group.get("slopes_deg", [base.scene.slope_deg]),
+                          f"{context}.slopes_deg", *SLOPE_RANGE_DEG)
     members = _whole(group.get("seeds", 1), f"{context}.seeds", 1, MAX_SEEDS)
     obstacle = group.get("obstacle_height_m")
     if obstacle is not None:

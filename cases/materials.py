@@ -79,6 +79,13 @@ class GrainMaterial:
     h_stop_length_sigma_diameters: float | None = quantity("h_stop_length_sigma_diameters",
                                                            "grain diameters", low=0.0, high=1e6,
                                                            optional=True)
+    # the slope range of this material's campaign that the calibration chose
+    # (comparison.formulas.calibration.campaign_slope_range); a campaign group's
+    # `calibrated_slopes = N` spreads N slopes over it
+    campaign_slope_min_deg: float | None = quantity("campaign_slope_min_deg", "deg", low=0.0,
+                                                    high=60.0, optional=True)
+    campaign_slope_max_deg: float | None = quantity("campaign_slope_max_deg", "deg", low=0.0,
+                                                    high=60.0, optional=True)
     kind = "grain"
     # the fields `flume calibrate` writes: what the comparison layer reads of the material
     # (mu(I), h_stop), never an input of the DEM run
@@ -87,7 +94,8 @@ class GrainMaterial:
                           "friction_angle_max_sigma_deg", "inertial_number_ref_sigma",
                           "h_stop_angle_1_deg", "h_stop_angle_1_sigma_deg", "h_stop_angle_2_deg",
                           "h_stop_angle_2_sigma_deg", "h_stop_length_diameters",
-                          "h_stop_length_sigma_diameters")
+                          "h_stop_length_sigma_diameters", "campaign_slope_min_deg",
+                          "campaign_slope_max_deg")
 
     def __post_init__(self):
         check_dataclass(self, "material")
@@ -95,6 +103,17 @@ class GrainMaterial:
             raise CaseError(
                 f"material.friction_angle_max_deg = {self.friction_angle_max_deg!r}: must exceed "
                 f"friction_angle_min_deg = {self.friction_angle_min_deg!r}")
+        slopes = (self.campaign_slope_min_deg, self.campaign_slope_max_deg)
+        if (None in slopes) != (slopes == (None, None)):
+            given, missing = (("campaign_slope_min_deg", "campaign_slope_max_deg")
+                              if slopes[1] is None else
+                              ("campaign_slope_max_deg", "campaign_slope_min_deg"))
+            raise CaseError(f"material.{given} is given without material.{missing}; allowed: "
+                            f"both (the calibrated campaign slope range) or neither")
+        if None not in slopes and slopes[1] <= slopes[0]:
+            raise CaseError(
+                f"material.campaign_slope_max_deg = {slopes[1]!r}: must exceed "
+                f"campaign_slope_min_deg = {slopes[0]!r}")
         angles = (self.h_stop_angle_1_deg, self.h_stop_angle_2_deg)
         if None not in angles and angles[1] <= angles[0]:
             raise CaseError(

@@ -390,6 +390,9 @@ def material_fields(calibration):
             "h_stop_angle_2_sigma_deg": h.theta_2_deg.sigma,
             "h_stop_length_diameters": h.length_diameters.value,
             "h_stop_length_sigma_diameters": h.length_diameters.sigma})
+    if calibration.slope_range_deg:
+        low, high = calibration.slope_range_deg
+        fields.update({"campaign_slope_min_deg": low, "campaign_slope_max_deg": high})
     return fields
 
 

@@ -53,6 +53,54 @@ def test_mud_seeds_are_realization_seeds_of_one_case():
                     for c in members}) == 1
 
 
+def _grain_range_group(low, high, **extra):
+    material = {"campaign_slope_min_deg": low, "campaign_slope_max_deg": high}
+    return {"name": "grain", "case": "grain_avalanche_2d",
+            "overrides": {"material": material}, **extra}
+
+
+def test_calibrated_slopes_spread_over_the_stored_range_both_ends_included():
+    campaign = campaign_from_dict({"name": "c", "group": [
+        _grain_range_group(18.0, 26.0, calibrated_slopes=5)]})
+    assert [c.case.scene.slope_deg for c in campaign.cases] == [18.0, 20.0, 22.0, 24.0, 26.0]
+    assert [c.case_id for c in campaign.cases][1] == "grain_20deg"
+    middle = campaign_from_dict({"name": "c", "group": [
+        _grain_range_group(18.0, 26.0, calibrated_slopes=1)]})
+    assert [c.case.scene.slope_deg for c in middle.cases] == [22.0]
+
+
+def test_the_study_campaigns_grain_slopes_follow_its_cases_calibration():
+    from cases.case import load_case
+
+    material = load_case("grain_avalanche_2d").material
+    slopes = sorted({c.case.scene.slope_deg for c in load_campaign("study").cases
+                     if c.case.solver == "dem"})
+    assert len(slopes) == 9
+    assert slopes[0] == pytest.approx(material.campaign_slope_min_deg, abs=0.005)
+    assert slopes[-1] == pytest.approx(material.campaign_slope_max_deg, abs=0.005)
+    steps = [b - a for a, b in zip(slopes, slopes[1:])]
+    assert max(steps) - min(steps) < 0.02  # even, to the 0.01 deg rounding
+    # the calibration's theta_min lies below the range (the source's 16 deg maps above it)
+    assert slopes[0] > material.friction_angle_min_deg
+
+
+@pytest.mark.parametrize("group, message", [
+    (_grain_range_group(18.0, 26.0, calibrated_slopes=3, slopes_deg=[20.0]),
+     "slopes_deg and calibrated_slopes both given"),
+    (_grain_range_group(18.0, 26.0, calibrated_slopes=0), "calibrated_slopes = 0"),
+    (_mud_group(slopes_deg=None) | {"calibrated_slopes": 3}, "slopes_deg and calibrated"),
+    ({"name": "mud", "case": "mud_flume", "calibrated_slopes": 3},
+     "no calibrated slope range"),
+    (_grain_range_group(26.0, 18.0, calibrated_slopes=3), "campaign_slope_max_deg = 18.0"),
+    ({"name": "grain", "case": "grain_avalanche_2d", "calibrated_slopes": 3,
+      "overrides": {"material": {"campaign_slope_max_deg": None}}}, "campaign_slope"),
+])
+def test_bad_calibrated_slopes_are_refused_naming_the_field(group, message):
+    with pytest.raises(CaseError) as err:
+        campaign_from_dict({"name": "c", "group": [group]})
+    assert message in str(err.value)
+
+
 @pytest.mark.parametrize("group, message", [
     (_mud_group(slopes_deg=[75.0]), "slopes_deg: value 75.0 out of range"),
     (_mud_group(seeds=0), "seeds"),

@@ -190,6 +190,10 @@ def test_fit_calibration_and_store_in_a_copy_of_the_case_file(tmp_path):
     assert stored.inertial_number_ref == pytest.approx(TRUE_MU[2], rel=1e-3)
     assert stored.friction_angle_min_sigma_deg is not None
     assert stored.h_stop_length_diameters > 0
+    # the campaign slope range the fit chose, for `calibrated_slopes` groups
+    assert calibration.slope_range_deg is not None
+    assert (stored.campaign_slope_min_deg, stored.campaign_slope_max_deg) == pytest.approx(
+        calibration.slope_range_deg, rel=1e-3)
     # everything else of the case is unchanged
     original = cases.load_case("grain_flume")
     assert stored.friction == original.material.friction
