@@ -22,9 +22,14 @@ Conventions, stated once:
 - front velocity: (obstacle position - gate) / arrival time at the obstacle;
 - dead-zone length: distance upstream of the wall face over which the
   time-averaged thickness with the obstacle exceeds the undisturbed one by more
-  than one particle spacing (grain diameter), both free surfaces averaged over the
-  final quarter of each run, or for a finite release over the undisturbed run's
-  window around t_max (the wall's zone of influence on the body as it passes);
+  than one particle spacing (grain diameter), both free surfaces averaged over one
+  window: for a constant head the obstacle run's plateau window (the last
+  PLATEAU_FRACTION of its time after impact, dead_zone_window), the undisturbed run
+  over the same times (its last samples of that span where it ended before them),
+  or for a finite release over the undisturbed run's window around t_max (the
+  wall's zone of influence on the body as it passes). (Each run's own final quarter,
+  read before, held the obstacle run's times before its impact wherever the front
+  arrived late in the run: at 3 deg, 2.5 mm, the dry wall-side bed read L_DZ = 0.)
 - dead zone at rest: the speeds of the last snapshot's particles inside the dead-zone
   wedge against u (measurement.dead_zone_rest), with the regularisation's creep speed
   beside them for the mud;
@@ -50,8 +55,8 @@ from comparison.formulas import froude_number, reynolds_mud
 from comparison.measurement.dead_zone_rest import dead_zone_rest
 from comparison.measurement.granular import granular_summary
 from comparison.measurement.signals import (IMPACT_THRESHOLD_PA, LOWPASS_WINDOW_S,
-                                            PEAK_WINDOW_S, pressure_signals, regime_of,
-                                            regime_window)
+                                            PEAK_WINDOW_S, PLATEAU_FRACTION,
+                                            pressure_signals, regime_of, regime_window)
 
 STEADY_TOLERANCE = 0.05
 # an avalanche's undisturbed flow is read over this window centred on t_max [s]
@@ -274,9 +279,12 @@ def summarize_flume(folder, undisturbed=None, undisturbed_folder=None):
         summary.update(_wall_measurements(folder, case, run, spacing, u,
                                           window if avalanche and undisturbed else None))
         if undisturbed_folder is not None:
-            # an avalanche's body is read as it passes, in the undisturbed run's window
-            summary.update(_dead_zone(folder, undisturbed_folder, scene, spacing,
-                                      window if avalanche else None))
+            # an avalanche's body is read as it passes, in the undisturbed run's window;
+            # a constant-head flow over the obstacle run's plateau window
+            zone_window = window if avalanche else dead_zone_window(
+                folder, summary.get("impact_time_s", float("nan")))
+            summary.update(dead_zone_of_pair(folder, undisturbed_folder, scene, spacing,
+                                      zone_window))
             summary.update(dead_zone_rest(
                 folder, scene.obstacle_position, scene.obstacle_height,
                 summary.get("dead_zone_length_m", float("nan")), u, scene.slope_deg,
@@ -365,9 +373,41 @@ def _wall_measurements(folder, case, run, spacing, velocity, plateau_window_s=No
     return out
 
 
-def _dead_zone(folder, undisturbed_folder, scene, spacing, window_s=None):
+def dead_zone_window(folder, impact_time_s, plateau_fraction=PLATEAU_FRACTION):
+    """[start, end] [s]: the last plateau_fraction of the obstacle run's free-surface
+    record after impact_time_s [s] (the window P_plateau is read over); None without an
+    impact or a record."""
+    frame = _series(folder, "free_surface")
+    if frame is None or frame.empty or not math.isfinite(impact_time_s):
+        return None
+    end = float(frame["time_s"].iloc[-1])
+    if end <= impact_time_s:
+        return None
+    return (end - plateau_fraction * (end - impact_time_s), end)
+
+
+def _undisturbed_window(folder, window_s):
+    """window_s, or where the undisturbed record ends before it starts, the record's
+    last window_s[1] - window_s[0] seconds (quasi-steady by its stop rule)."""
+    frame = _series(folder, "free_surface")
+    if window_s is None or frame is None or frame.empty:
+        return window_s
+    end = float(frame["time_s"].iloc[-1])
+    if end >= window_s[0]:
+        return window_s
+    return (end - (window_s[1] - window_s[0]), end)
+
+
+def dead_zone_of_pair(folder, undisturbed_folder, scene, spacing, window_s=None):
+    """{dead_zone_length_m, dead_zone_angle_deg, dead_zone_threshold_m} from the
+    free-surface records of an obstacle run (folder) and its undisturbed run, both
+    averaged over window_s = [start, end] [s] (the undisturbed run's last samples of
+    that span where it ended earlier; None: each record's final quarter); {} without
+    records."""
     index, with_obstacle = _free_surface_mean(folder, window_s=window_s)
-    index0, without = _free_surface_mean(undisturbed_folder, window_s=window_s)
+    index0, without = _free_surface_mean(undisturbed_folder,
+                                         window_s=_undisturbed_window(undisturbed_folder,
+                                                                      window_s))
     if with_obstacle is None or without is None:
         return {}
     n = min(with_obstacle.size, without.size)

@@ -130,3 +130,71 @@ def test_a_spike_shorter_than_the_filling_time_does_not_make_a_jet(spike_s, expe
     window = regime_window(0.022, 0.3)  # 73 ms
     regime, _ = regime_of(t, p, impact, 400.0, window_s=window)
     assert regime == expected
+
+
+def _free_surface_record(folder, times, thickness_of):
+    """A free_surface.csv: one column per grid point (x = gate + 2 spacing k)."""
+    import pandas as pd
+
+    (folder / "sensors").mkdir(parents=True)
+    columns = {f"thickness_{k}": [thickness_of(t, k) for t in times] for k in range(COLUMNS)}
+    pd.DataFrame({"time_s": times, **columns}).to_csv(folder / "sensors" / "free_surface.csv",
+                                                       index=False)
+
+
+COLUMNS, SPACING, GATE_X, WALL_X = 100, 0.005, 0.0, 0.99
+
+
+def test_dead_zone_of_a_late_impact_is_read_over_the_obstacle_runs_plateau_window(tmp_path):
+    """The front reaches the wall at 0.85 of the obstacle run's record: the run's own
+    final quarter holds dry, pre-impact times, the plateau window does not."""
+    from types import SimpleNamespace
+
+    from comparison.measurement.flume import dead_zone_of_pair, dead_zone_window
+
+    depth, excess, zone = 0.02, 0.01, 0.3  # [m]: flow, dead-zone rise at the wall, its length
+    arrival, end = 3.4, 4.0  # [s]
+    x = GATE_X + 2 * SPACING * np.arange(COLUMNS)
+    front_speed = WALL_X / arrival
+
+    def undisturbed(t, k):
+        return depth if x[k] <= front_speed * t else 0.0
+
+    def with_wall(t, k):
+        rise = excess * max(0.0, 1.0 - (WALL_X - x[k]) / zone) if t >= arrival else 0.0
+        return undisturbed(t, k) + rise
+
+    times = np.round(np.arange(0.0, end + 1e-9, 0.01), 6)
+    _free_surface_record(tmp_path / "undisturbed", times, undisturbed)
+    _free_surface_record(tmp_path / "obstacle", times, with_wall)
+    scene = SimpleNamespace(gate_x_downstream=GATE_X, obstacle_position=WALL_X,
+                            obstacle_height=0.025, slope_deg=3.0)
+    window = dead_zone_window(tmp_path / "obstacle", arrival)
+    assert window == pytest.approx((arrival + 0.75 * (end - arrival), end))
+    zone_read = dead_zone_of_pair(tmp_path / "obstacle", tmp_path / "undisturbed", scene,
+                                  SPACING, window)["dead_zone_length_m"]
+    # the excess passes one spacing at (1 - spacing / excess) of the zone from its start
+    expected = zone * (1.0 - SPACING / excess)
+    assert zone_read == pytest.approx(expected, abs=2 * SPACING)
+    # each record's final quarter (the reading before) holds the dry wall side
+    stale = dead_zone_of_pair(tmp_path / "obstacle", tmp_path / "undisturbed", scene, SPACING,
+                              None)["dead_zone_length_m"]
+    assert stale < 0.5 * expected
+
+
+def test_an_undisturbed_run_ended_before_the_window_is_read_over_its_last_samples(tmp_path):
+    from types import SimpleNamespace
+
+    from comparison.measurement.flume import dead_zone_of_pair
+
+    x = GATE_X + 2 * SPACING * np.arange(COLUMNS)
+    _free_surface_record(tmp_path / "undisturbed", np.arange(0.0, 2.0, 0.01),
+                         lambda t, k: 0.02)
+    _free_surface_record(tmp_path / "obstacle", np.arange(0.0, 3.0, 0.01),
+                         lambda t, k: 0.02 + (0.02 if x[k] > WALL_X - 0.2 else 0.0))
+    scene = SimpleNamespace(gate_x_downstream=GATE_X, obstacle_position=WALL_X,
+                            obstacle_height=0.025, slope_deg=10.0)
+    read = dead_zone_of_pair(tmp_path / "obstacle", tmp_path / "undisturbed", scene, SPACING,
+                             (2.5, 3.0))
+    # raised from x = 0.80 m (the first grid point past WALL_X - 0.2) to the wall
+    assert read["dead_zone_length_m"] == pytest.approx(WALL_X - 0.80, abs=0.5 * SPACING)
