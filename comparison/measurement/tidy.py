@@ -47,9 +47,11 @@ SUMMARY_COLUMNS = (
 
 
 # what every table.csv row holds (write_table's identifying columns) and the statuses a row
-# may have ("damaged": its summary.json could not be read, see read_summary)
+# may have ("damaged": its summary.json could not be read, see read_summary; "recalibrated":
+# its runs are kept, its summary waits to be derived with the new grain calibration, by
+# the campaign or `--resummarize`)
 TABLE_COLUMNS = ("case_id", "group", "material", "slope_deg", "status")
-TABLE_STATUSES = ("finished", "failed", "pending", "changed", "damaged")
+TABLE_STATUSES = ("finished", "failed", "pending", "changed", "recalibrated", "damaged")
 
 
 class TableDamaged(CaseError):

@@ -146,12 +146,37 @@ def run_campaign_case(entry, out, threads=1, progress=False):
     return CaseOutcome(entry.case_id, "finished", time.time() - started)
 
 
+def adopt_calibration(entry, out):
+    """Give a recalibrated case's folder the campaign's case: each run's case.toml takes
+    the entry's material (which differs only in calibration fields no solver reads) and
+    campaign_case.toml the entry's definition, so that its summaries, derived again, use
+    the new calibration. Refused (CaseError) when a run's inputs would change."""
+    folder = case_folder(out, entry.case_id)
+    for run in ("undisturbed", "obstacle"):
+        path = folder / run / "case.toml"
+        if not path.exists():
+            continue
+        as_run = loads_case(path.read_text())
+        adopted = as_run.replace(material=entry.case.material)
+        if not same_run_inputs(adopted, as_run):
+            raise CaseError(f"{path}: the campaign's case differs in more than the "
+                            f"calibration; run the campaign instead of --resummarize")
+        atomic_write_text(path, adopted.to_toml())
+    atomic_write_text(folder / "campaign_case.toml", _definition(entry))
+
+
 def resummarize(campaign, out, report=print):
     """Derive every finished case's summaries again from its records (after a change of
-    comparison.measurement.flume) and rewrite the table; runs nothing. Returns the table."""
+    comparison.measurement.flume, or of the grain calibration: a recalibrated case takes
+    the new one, adopt_calibration) and rewrite the table; runs nothing. Returns the
+    table."""
 
     for entry in campaign.cases:
-        if case_state(out, entry) == "finished":
+        state = case_state(out, entry)
+        if state == "recalibrated":
+            adopt_calibration(entry, out)
+            state = case_state(out, entry)
+        if state == "finished":
             summarize_pair(case_folder(out, entry.case_id))
             report(f"{entry.case_id}: summary derived again from its records")
     return write_table(campaign, out)

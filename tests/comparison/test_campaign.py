@@ -273,3 +273,44 @@ def test_a_grain_case_whose_calibration_changed_is_recalibrated_not_changed(tmp_
         material, normal_stiffness=2e4)))
     (folder / "campaign_case.toml").write_text(_definition(stiffer))
     assert case_state(tmp_path, entry) == "changed"
+
+
+def test_resummarize_gives_a_recalibrated_case_the_new_calibration(tmp_path):
+    """After a new calibration `--resummarize` re-derives a recalibrated grain case with
+    it (its runs' case.toml take the new material), marks it finished, and writes a table
+    the report reads; a recorded grain run stands in for the campaign's."""
+    import dataclasses
+    import shutil
+    from pathlib import Path
+
+    import cases
+    from cases.campaign import load_campaign
+    from comparison.measurement.tidy import read_campaign_table
+    from comparison.runs.campaign import _definition, case_folder, case_state, resummarize
+
+    recorded = Path(__file__).parent / "data" / "recorded_campaign"
+    out = tmp_path / "campaign"
+    shutil.copytree(recorded, out)
+    campaign = load_campaign(out / "campaign.toml")
+    entry = next(e for e in campaign.cases if e.case.solver == "dem")
+    folder = case_folder(out, entry.case_id)
+    material = entry.case.material
+    old_material = dataclasses.replace(material, h_stop_angle_1_deg=9.664)
+    old = dataclasses.replace(entry, case=entry.case.replace(material=old_material))
+    (folder / "campaign_case.toml").write_text(_definition(old))
+    run_case = folder / "obstacle" / "case.toml"
+    as_run = cases.loads_case(run_case.read_text())
+    run_case.write_text(as_run.replace(material=old_material).to_toml())
+    assert case_state(out, entry) == "recalibrated"
+
+    resummarize(campaign, out, report=lambda _line: None)
+    assert case_state(out, entry) == "finished"
+    assert cases.loads_case(run_case.read_text()).material == material
+    table = read_campaign_table(out / "table.csv")
+    assert set(table["status"]) == {"finished"}
+    # a table written before the case was re-derived is readable too
+    (folder / "campaign_case.toml").write_text(_definition(old))
+    from comparison.runs.campaign import write_table
+
+    write_table(campaign, out)
+    assert "recalibrated" in set(read_campaign_table(out / "table.csv")["status"])
