@@ -343,8 +343,11 @@ def cmd_campaign(args):
               f"{cost['rates']['sph']:.3g} particle-steps/s, DEM {cost['rates']['dem']:.3g} "
               f"atom-steps/s per case)")
         for solver, scale in cost["cost_ratios"].items():
-            print(f"{solver.upper()} pending cases scaled by x{scale['ratio']:.2f}, the median "
-                  f"measured/estimated pair time of {scale['cases']} finished case(s)")
+            points = "; ".join(f"{group}: " + ", ".join(f"x{r:.2f} at {s:g} deg" for s, r in pts)
+                               for group, pts in scale["by_group"].items())
+            print(f"{solver.upper()} pending cases scaled by the measured/estimated pair time "
+                  f"of {scale['cases']} finished case(s), in 1 / slope within a group "
+                  f"({points}), the median x{scale['ratio']:.2f} elsewhere")
         return 0
     if args.resummarize:
         from comparison.runs.campaign import resummarize

@@ -23,6 +23,8 @@ import traceback
 from dataclasses import dataclass
 from pathlib import Path
 
+import numpy as np
+
 from cases import CaseError, loads_case
 from cases.case import same_run_inputs
 from cases.results import atomic_write_json, atomic_write_text
@@ -258,10 +260,13 @@ def measured_rates(campaign, out, threads):
 def measured_cost_ratios(campaign, out, rates):
     """Per solver ("sph", "dem"): the median, over this campaign's finished cases, of the
     pair's measured wall time [s] (its runs' records) over estimate_case's seconds at
-    `rates`, and how many cases it is of. estimate_case counts every run to its end time;
-    the pairs stop earlier (the plateau and thickness rules, the restarted obstacle run),
-    by a factor that varies from case to case (0.22 to 0.45 on the quick campaign's mud),
-    so a finished case of the same solver is the best guide to the pending ones."""
+    `rates`, how many cases it is of, and each group's (slope [deg], ratio) points, the
+    ratios of one slope averaged. estimate_case counts every run to its end time; the
+    pairs stop earlier (the plateau and thickness rules, the restarted obstacle run), by a
+    factor that varies from case to case and with the slope (the 2.5 mm mud pairs: 0.52
+    at 3 deg, where the front reaches the wall late, to 0.16 at 10 deg), so a finished
+    case of the same group near the same slope is the best guide to a pending one
+    (cost_ratio)."""
     ratios = {"sph": [], "dem": []}
     for entry in campaign.cases:
         if case_state(out, entry) != "finished":
@@ -275,16 +280,67 @@ def measured_cost_ratios(campaign, out, rates):
         expected = estimate_case(entry, rates)[2]
         measured = sum(w for w in walls if w and math.isfinite(w))
         if walls and measured > 0 and expected > 0:
-            ratios[entry.case.solver].append(measured / expected)
-    return {solver: {"ratio": sorted(values)[len(values) // 2], "cases": len(values)}
-            for solver, values in ratios.items() if values}
+            ratios[entry.case.solver].append((entry.group, entry.case.scene.slope_deg,
+                                              measured / expected))
+    out_ratios = {}
+    for solver, values in ratios.items():
+        if not values:
+            continue
+        by_group = {}
+        for group, slope, ratio in values:
+            by_group.setdefault(group, {}).setdefault(slope, []).append(ratio)
+        middle = sorted(r for _, _, r in values)[len(values) // 2]
+        out_ratios[solver] = {
+            "ratio": middle, "cases": len(values),
+            "by_group": {g: [[s, sum(r) / len(r)] for s, r in sorted(points.items())]
+                         for g, points in by_group.items()}}
+    return out_ratios
+
+
+# slopes [deg] below this are taken as it in cost_ratio's 1 / slope
+MIN_COST_SLOPE_DEG = 0.5
+
+
+def ratio_at_slope(points, slope_deg):
+    """A cost ratio at slope_deg [deg] from (slope, ratio) points: linear in 1 / slope
+    between them, and beyond them along the line through the two nearest (at least a
+    quarter of the nearest point's ratio); one point's ratio alone as it is. Linear in
+    1 / slope because a pair's span is mostly the front's travel to the wall, whose time
+    goes as 1 / front speed, and the front speed grows about as the slope (2.5 mm mud
+    pairs, 3 to 10 deg: ratio x slope 1.57, 1.45, 1.61, 1.77, 1.60 deg)."""
+    points = sorted(points)
+    if len(points) == 1:
+        return float(points[0][1])
+    x = np.array([1.0 / max(s, MIN_COST_SLOPE_DEG) for s, _ in points])[::-1]
+    y = np.array([r for _, r in points], dtype=float)[::-1]
+    at = 1.0 / max(slope_deg, MIN_COST_SLOPE_DEG)
+    if x[0] <= at <= x[-1]:
+        return float(np.interp(at, x, y))
+    k = (0, 1) if at < x[0] else (-2, -1)
+    (x0, x1), (y0, y1) = x[list(k)], y[list(k)]
+    near = y0 if at < x[0] else y1
+    line = y0 + (y1 - y0) * (at - x0) / (x1 - x0) if x1 != x0 else near
+    return float(max(line, 0.25 * near))
+
+
+def cost_ratio(entry, scaling):
+    """The measured/estimated cost ratio a pending entry is scaled by: from the finished
+    cases of its group at their slopes (ratio_at_slope), else the median of its solver's
+    finished cases, else 1."""
+    solver = scaling.get(entry.case.solver)
+    if not solver:
+        return 1.0
+    points = solver.get("by_group", {}).get(entry.group)
+    if not points:
+        return solver["ratio"]
+    return ratio_at_slope(points, entry.case.scene.slope_deg)
 
 
 def estimate(campaign, out, workers=None, threads=None):
     """Expected cost of the campaign's pending cases: a list of per-case dicts and the
     total (serial sum, and wall time on `workers` parallel workers). A pending case's
-    seconds are scaled by measured_cost_ratios of its solver where this campaign has
-    finished cases of it."""
+    seconds are scaled by the measured cost ratio of its group's finished cases near its
+    slope, or of its solver's (cost_ratio), where this campaign has finished cases."""
     workers = workers or campaign.workers
     threads = threads or campaign.threads_per_case
     rates = measured_rates(campaign, out, threads)
@@ -293,7 +349,7 @@ def estimate(campaign, out, workers=None, threads=None):
     for entry in campaign.cases:
         particles, steps, seconds = estimate_case(entry, rates)
         state = case_state(out, entry)
-        seconds *= scaling.get(entry.case.solver, {}).get("ratio", 1.0)
+        seconds *= cost_ratio(entry, scaling)
         # a recalibrated case only has its summary derived again
         rows.append({"case_id": entry.case_id, "state": state, "particles": particles,
                      "steps": steps,

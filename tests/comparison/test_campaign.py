@@ -209,7 +209,9 @@ def test_estimate_scales_pending_cases_by_the_finished_ones_measured_cost(tmp_pa
             particle_steps_per_s=rates["sph"] / done.case.sph.rate_evaluations_per_step,
             particles=1400))
     cost = estimate(campaign, tmp_path, workers=1, threads=1)
-    assert cost["cost_ratios"]["sph"] == {"ratio": pytest.approx(0.3), "cases": 1}
+    assert cost["cost_ratios"]["sph"]["ratio"] == pytest.approx(0.3)
+    assert cost["cost_ratios"]["sph"]["cases"] == 1
+    assert cost["cost_ratios"]["sph"]["by_group"] == {"mud": [[9.0, pytest.approx(0.3)]]}
     assert "dem" not in cost["cost_ratios"]
     rows = {r["case_id"]: r for r in cost["cases"]}
     rates = measured_rates(campaign, tmp_path, 1)
@@ -314,3 +316,20 @@ def test_resummarize_gives_a_recalibrated_case_the_new_calibration(tmp_path):
 
     write_table(campaign, out)
     assert "recalibrated" in set(read_campaign_table(out / "table.csv")["status"])
+
+
+def test_cost_ratio_at_a_slope_is_linear_in_one_over_the_slope():
+    """A ratio a + b / slope (a pair's span is the front's travel, ~ 1 / slope) is
+    recovered between the finished slopes and beyond them; one point is taken as it is;
+    an extrapolation stays above a quarter of the nearest point."""
+    from comparison.runs.campaign import ratio_at_slope
+
+    def law(slope):
+        return 0.02 + 1.5 / slope
+
+    points = [[s, law(s)] for s in (6.0, 8.0, 10.0, 14.0)]
+    for slope in (3.0, 7.0, 9.0, 12.0, 16.0):
+        assert ratio_at_slope(points, slope) == pytest.approx(law(slope), rel=1e-12)
+    assert ratio_at_slope([[9.0, 0.3]], 4.0) == 0.3
+    falling = [[6.0, 0.1], [8.0, 0.9]]  # rising with the slope: the line would go negative
+    assert ratio_at_slope(falling, 3.0) == pytest.approx(0.25 * 0.1)
