@@ -303,8 +303,9 @@ MIN_COST_SLOPE_DEG = 0.5
 
 def ratio_at_slope(points, slope_deg):
     """A cost ratio at slope_deg [deg] from (slope, ratio) points: linear in 1 / slope
-    between them, and beyond them along the line through the two nearest (at least a
-    quarter of the nearest point's ratio); one point's ratio alone as it is. Linear in
+    between them, and beyond them along the least-squares line in 1 / slope through all
+    of them (at least a quarter of the nearest point's ratio: two neighbours a seed's
+    noise apart can tilt a line steeply); one point's ratio as it is. Linear in
     1 / slope because a pair's span is mostly the front's travel to the wall, whose time
     goes as 1 / front speed, and the front speed grows about as the slope (2.5 mm mud
     pairs, 3 to 10 deg: ratio x slope 1.57, 1.45, 1.61, 1.77, 1.60 deg)."""
@@ -316,11 +317,11 @@ def ratio_at_slope(points, slope_deg):
     at = 1.0 / max(slope_deg, MIN_COST_SLOPE_DEG)
     if x[0] <= at <= x[-1]:
         return float(np.interp(at, x, y))
-    k = (0, 1) if at < x[0] else (-2, -1)
-    (x0, x1), (y0, y1) = x[list(k)], y[list(k)]
-    near = y0 if at < x[0] else y1
-    line = y0 + (y1 - y0) * (at - x0) / (x1 - x0) if x1 != x0 else near
-    return float(max(line, 0.25 * near))
+    near = y[0] if at < x[0] else y[-1]
+    if np.ptp(x) == 0.0:
+        return float(near)
+    slope, intercept = np.polyfit(x, y, 1)
+    return float(max(intercept + slope * at, 0.25 * near))
 
 
 def cost_ratio(entry, scaling):

@@ -7,6 +7,7 @@ import subprocess
 import sys
 import time
 
+import numpy as np
 import pandas as pd
 import pytest
 
@@ -333,3 +334,8 @@ def test_cost_ratio_at_a_slope_is_linear_in_one_over_the_slope():
     assert ratio_at_slope([[9.0, 0.3]], 4.0) == 0.3
     falling = [[6.0, 0.1], [8.0, 0.9]]  # rising with the slope: the line would go negative
     assert ratio_at_slope(falling, 3.0) == pytest.approx(0.25 * 0.1)
+    # beyond the points the line through all of them, not the two nearest
+    noisy = [[6.0, 0.25], [9.0, 0.20], [10.0, 0.14]]
+    x = [1 / 6, 1 / 9, 1 / 10]
+    slope, intercept = np.polyfit(x, [0.25, 0.20, 0.14], 1)
+    assert ratio_at_slope(noisy, 14.0) == pytest.approx(intercept + slope / 14.0)
