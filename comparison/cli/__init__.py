@@ -610,7 +610,8 @@ def build_parser():
     calibrate.add_argument("--out", help="results folder (default: results/CASE_calibration); "
                            "runs already measured there are reused")
     calibrate.add_argument("--store", action="store_true", help="write the fit into the case "
-                           "file's [material] table")
+                           "file's [material] table, with the campaign slope range it "
+                           "chose (campaign_slope_min/max_deg, for calibrated_slopes)")
     calibrate.add_argument("--refit", action="store_true", help="run nothing: measure again "
                            "and fit every finished run in --out (runs of several calls)")
     calibrate.add_argument("--quiet", action="store_true", help="no line per run")
