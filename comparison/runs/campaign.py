@@ -34,7 +34,7 @@ from comparison.runs.nominal_rates import (DEM_ATOM_STEPS_PER_S_PER_RANK,  # noq
                                            SPH_PARTICLE_STEPS_PER_S_PER_THREAD)
 from comparison.runs.bench_flume import estimate_full_run
 from comparison.runs.pair import run_pair, summarize_pair
-from comparison.runs.solvers import make_solver
+from comparison.runs.solvers import finished_run, make_solver
 from dem_bridge.contact import time_step
 from dem_bridge.geometry import fill_grain_count
 from dem_bridge.width import flow_width
@@ -158,12 +158,11 @@ def adopt_calibration(entry, out):
         path = folder / run / "case.toml"
         if not path.exists():
             continue
-        as_run = loads_case(path.read_text())
-        adopted = as_run.replace(material=entry.case.material)
-        if not same_run_inputs(adopted, as_run):
-            raise CaseError(f"{path}: the campaign's case differs in more than the "
+        adopted = loads_case(path.read_text()).replace(material=entry.case.material)
+        # the rewrite a resumed pair does (solvers.finished_run), refused unless finished
+        if not finished_run(adopted, folder / run):
+            raise CaseError(f"{path}: not a finished run of the campaign's case but for its "
                             f"calibration; run the campaign instead of --resummarize")
-        atomic_write_text(path, adopted.to_toml())
     atomic_write_text(folder / "campaign_case.toml", _definition(entry))
 
 
