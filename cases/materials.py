@@ -104,7 +104,7 @@ class GrainMaterial:
                 f"material.friction_angle_max_deg = {self.friction_angle_max_deg!r}: must exceed "
                 f"friction_angle_min_deg = {self.friction_angle_min_deg!r}")
         slopes = (self.campaign_slope_min_deg, self.campaign_slope_max_deg)
-        if (None in slopes) != (slopes == (None, None)):
+        if slopes.count(None) == 1:
             given, missing = (("campaign_slope_min_deg", "campaign_slope_max_deg")
                               if slopes[1] is None else
                               ("campaign_slope_max_deg", "campaign_slope_min_deg"))
