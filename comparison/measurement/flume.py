@@ -151,13 +151,17 @@ def _series(folder, name):
     return pd.read_csv(path) if path.exists() else None
 
 
-def _free_surface_mean(folder, final_fraction=0.25, window_s=None):
+def _free_surface_mean(folder, final_fraction=0.25, window_s=None, latest_if_ended=False):
     """(column indices, mean thickness of each column [m]) over the final_fraction of the
-    record, or over the samples within window_s = [start, end] [s] when given."""
+    record, or over the samples within window_s = [start, end] [s] when given; with
+    latest_if_ended, a record that ended before window_s starts is read over its last
+    samples of the window's span (a run stopped once quasi-steady)."""
     frame = _series(folder, "free_surface")
     if frame is None or frame.empty:
         return None, None
     t = frame["time_s"].to_numpy()
+    if window_s is not None and latest_if_ended and t[-1] < window_s[0]:
+        window_s = (t[-1] - (window_s[1] - window_s[0]), t[-1])
     if window_s is not None:
         final = (t >= window_s[0] - 1e-9) & (t <= window_s[1] + 1e-9)
         if not final.any():
@@ -284,7 +288,7 @@ def summarize_flume(folder, undisturbed=None, undisturbed_folder=None):
             zone_window = window if avalanche else dead_zone_window(
                 folder, summary.get("impact_time_s", float("nan")))
             summary.update(dead_zone_of_pair(folder, undisturbed_folder, scene, spacing,
-                                      zone_window))
+                                             zone_window))
             summary.update(dead_zone_rest(
                 folder, scene.obstacle_position, scene.obstacle_height,
                 summary.get("dead_zone_length_m", float("nan")), u, scene.slope_deg,
@@ -386,18 +390,6 @@ def dead_zone_window(folder, impact_time_s, plateau_fraction=PLATEAU_FRACTION):
     return (end - plateau_fraction * (end - impact_time_s), end)
 
 
-def _undisturbed_window(folder, window_s):
-    """window_s, or where the undisturbed record ends before it starts, the record's
-    last window_s[1] - window_s[0] seconds (quasi-steady by its stop rule)."""
-    frame = _series(folder, "free_surface")
-    if window_s is None or frame is None or frame.empty:
-        return window_s
-    end = float(frame["time_s"].iloc[-1])
-    if end >= window_s[0]:
-        return window_s
-    return (end - (window_s[1] - window_s[0]), end)
-
-
 def dead_zone_of_pair(folder, undisturbed_folder, scene, spacing, window_s=None):
     """{dead_zone_length_m, dead_zone_angle_deg, dead_zone_threshold_m} from the
     free-surface records of an obstacle run (folder) and its undisturbed run, both
@@ -405,9 +397,8 @@ def dead_zone_of_pair(folder, undisturbed_folder, scene, spacing, window_s=None)
     that span where it ended earlier; None: each record's final quarter); {} without
     records."""
     index, with_obstacle = _free_surface_mean(folder, window_s=window_s)
-    index0, without = _free_surface_mean(undisturbed_folder,
-                                         window_s=_undisturbed_window(undisturbed_folder,
-                                                                      window_s))
+    index0, without = _free_surface_mean(undisturbed_folder, window_s=window_s,
+                                         latest_if_ended=True)
     if with_obstacle is None or without is None:
         return {}
     n = min(with_obstacle.size, without.size)
