@@ -1,5 +1,7 @@
 """The `flume` command: validations, benchmarks and runs of flume-impact."""
 import json
+import logging
+import os
 import sys
 from pathlib import Path
 
@@ -691,3 +693,21 @@ def main(argv=None):
         print(one_line(f"flume: error: {type(err).__name__}: {err}")
               + (f" (traceback in {log})" if log else ""), file=sys.stderr)
         return 1
+
+
+def console_main():
+    """The `flume` console script (and `python -m comparison.cli`): main(), then leave
+    without the interpreter's finalization. numba's TBB threading layer, which it picks
+    once LIGGGHTS has brought libtbb, can spin in tbb::finalize at interpreter exit
+    (numba issue 10556; seen here once: a `flume run` whose results were all written sat
+    at 100 % CPU in unload_tbb). Every result is written atomically before main()
+    returns, so the streams and log handlers are flushed and the process exits with
+    main()'s code at once."""
+    code = main()
+    for stream in (sys.stdout, sys.stderr):
+        try:
+            stream.flush()
+        except (OSError, ValueError):  # a closed or broken pipe: nothing more to say
+            pass
+    logging.shutdown()
+    os._exit(0 if code is None else int(code))

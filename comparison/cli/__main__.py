@@ -1,6 +1,4 @@
 """`python -m comparison.cli` runs the `flume` command."""
-import sys
+from comparison.cli import console_main
 
-from comparison.cli import main
-
-sys.exit(main())
+console_main()

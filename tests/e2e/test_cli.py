@@ -50,3 +50,14 @@ def test_show_draws_every_shipped_scene(case, tmp_path):
     out = flume("show", case, "--out", str(tmp_path / "scene.png"), cwd=tmp_path)
     assert out.returncode == 0, out.stderr
     assert (tmp_path / "scene.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+
+
+def test_the_console_script_leaves_through_console_main():
+    # console_main flushes and exits without the interpreter's finalization, where numba's
+    # TBB layer can spin forever (a finished `flume run` once sat at 100 % CPU there); the
+    # tests above run it as `python -m comparison.cli`, which takes the same path
+    import tomllib
+    from pathlib import Path
+
+    project = tomllib.loads((Path(__file__).parents[2] / "pyproject.toml").read_text())
+    assert project["project"]["scripts"]["flume"] == "comparison.cli:console_main"
