@@ -344,6 +344,12 @@ def cmd_campaign(args):
               f"{cost['wall_s'] / 3600:.2f} h ({cost['rates']['source']} rates: SPH "
               f"{cost['rates']['sph']:.3g} particle-steps/s, DEM {cost['rates']['dem']:.3g} "
               f"atom-steps/s per case)")
+        bases = {}
+        for row in cost["cases"]:
+            if row["state"] != "finished":
+                bases[row["basis"]] = bases.get(row["basis"], 0) + 1
+        for basis, count in bases.items():
+            print(f"{count} pending case(s) charged with {basis}")
         for solver, scale in cost["cost_ratios"].items():
             points = "; ".join(f"{group}: " + ", ".join(f"x{r:.2f} at {s:g} deg" for s, r in pts)
                                for group, pts in scale["by_group"].items())

@@ -23,17 +23,17 @@ import traceback
 from dataclasses import dataclass
 from pathlib import Path
 
-import numpy as np
-
 from cases import CaseError, loads_case
 from cases.case import same_run_inputs
 from cases.results import atomic_write_json, atomic_write_text
 from cases.run_record import RunRecordError, read_run_record
 from comparison.measurement.tidy import campaign_table, case_row
-from comparison.runs.nominal_rates import (DEM_ATOM_STEPS_PER_S_PER_RANK,  # noqa: F401
-                                           SPH_PARTICLE_STEPS_PER_S_PER_THREAD)
+from comparison.runs.nominal_rates import (DEM_ATOM_STEPS_PER_S_PER_RANK,
+                                           SPH_PARTICLE_STEPS_PER_S_PER_THREAD,
+                                           SPH_SECONDS_PER_EVALUATION)
 from comparison.runs.bench_flume import estimate_full_run
 from comparison.runs.pair import run_pair, summarize_pair
+from comparison.runs.pair_spans import along_inverse_slope, pair_evaluations, spans_for
 from comparison.runs.solvers import finished_run, make_solver
 from dem_bridge.contact import time_step
 from dem_bridge.geometry import fill_grain_count
@@ -204,20 +204,39 @@ ESTIMATE_OBSTACLE_HEIGHT_M = 0.02
 
 def estimate_case(entry, rates):
     """(particles or atoms, steps of the obstacle run, seconds) expected for one pair (two
-    runs unless the obstacle height is given)."""
+    runs unless the obstacle height is given).
+
+    A mud pair on a flume with recorded pairs (comparison.runs.pair_spans: the study's and
+    the quick campaign's flumes) is charged the spans and fluid those pairs had at its slope
+    (the undisturbed run to its thickness stop, the obstacle run from the restart to its
+    plateau stop, the impact's span at its speed of sound), in fluid particle-evaluations at
+    rates["sph"]; any other mud case both runs to run.end_time_s at the particle count the
+    run will reach (bench_flume.estimate_full_run). Steps are counted as predictor-corrector
+    steps (rate evaluations)."""
     case = entry.case
     runs = 1 if entry.obstacle_height is not None else 2
     if case.solver == "sph":
+        spans = spans_for(case)
+        if spans is not None and case.scene.reservoir_mode == "constant-head":
+            which = ("obstacle",) if runs == 1 else ("undisturbed", "obstacle")
+            cost = pair_evaluations(case, spans, which)
+            per_step = case.sph.rate_evaluations_per_step
+            evaluations = sum(e for e, _ in cost.values())
+            sweeps = sum(n for _, n in cost.values()) * per_step
+            particles = spans.obstacle_fluid_area_m2 / case.sph.particle_spacing ** 2
+            seconds = evaluations / rates["sph"] + sweeps * rates.get("sph_evaluation_s", 0.0)
+            return particles, cost["obstacle"][1] * per_step, seconds
         # the obstacle run's impact at sph.impact_sound_speed_m_s costs more steps than the
         # undisturbed run's (which has no impact); the height itself does not matter here
         obstacle = case if case.scene.obstacle_height is not None else case.with_scene(
             obstacle_height=entry.obstacle_height or ESTIMATE_OBSTACLE_HEIGHT_M)
         particles, steps, _ = estimate_full_run(obstacle, 1.0, case.run.end_time)
-        seconds = particles * steps / rates["sph"]
+        overhead = rates.get("sph_evaluation_s", 0.0)
+        seconds = particles * steps / rates["sph"] + steps * overhead
         if runs == 2:
             free_steps = estimate_full_run(case.with_scene(obstacle_height=None), 1.0,
                                            case.run.end_time)[1]
-            seconds += particles * free_steps / rates["sph"]
+            seconds += particles * free_steps / rates["sph"] + free_steps * overhead
         return particles, steps, seconds
     else:
         scene = case.scene
@@ -229,10 +248,25 @@ def estimate_case(entry, rates):
     return particles, steps, runs * seconds
 
 
+def estimate_basis(entry):
+    """What estimate_case charges a case with, in words: the recorded pairs' spans, both
+    runs to the end time, or the grains to the end time."""
+    case = entry.case
+    if case.solver != "sph":
+        return "grains: both runs to run.end_time_s"
+    spans = spans_for(case)
+    if spans is not None and case.scene.reservoir_mode == "constant-head":
+        return f"mud: the spans of {spans.source}"
+    return "mud: both runs to run.end_time_s (no recorded pair of this flume)"
+
+
 def measured_rates(campaign, out, threads):
     """Per-case rates: the median measured in this campaign's finished runs, else the
-    nominal ones scaled by threads (ranks) per case."""
+    nominal ones scaled by threads (ranks) per case. "sph_evaluation_s" [s]: the fixed cost
+    of one evaluation of every particle's rates, nominal (0 once measured: a measured rate
+    holds it)."""
     rates = {"sph": SPH_PARTICLE_STEPS_PER_S_PER_THREAD * threads,
+             "sph_evaluation_s": SPH_SECONDS_PER_EVALUATION,
              "dem": DEM_ATOM_STEPS_PER_S_PER_RANK * threads}
     sources = {"sph": "nominal", "dem": "nominal"}
     seen = {"sph": [], "dem": []}
@@ -252,6 +286,8 @@ def measured_rates(campaign, out, threads):
         if values:
             rates[solver] = sorted(values)[len(values) // 2]
             sources[solver] = "measured in this campaign"
+            if solver == "sph":
+                rates["sph_evaluation_s"] = 0.0
     rates["source"] = f"SPH {sources['sph']}, DEM {sources['dem']}"
     return rates
 
@@ -296,31 +332,10 @@ def measured_cost_ratios(campaign, out, rates):
     return out_ratios
 
 
-# slopes [deg] below this are taken as it in cost_ratio's 1 / slope
-MIN_COST_SLOPE_DEG = 0.5
-
-
 def ratio_at_slope(points, slope_deg):
-    """A cost ratio at slope_deg [deg] from (slope, ratio) points: linear in 1 / slope
-    between them, and beyond them along the least-squares line in 1 / slope through all
-    of them (at least a quarter of the nearest point's ratio: two neighbours a seed's
-    noise apart can tilt a line steeply); one point's ratio as it is. Linear in
-    1 / slope because a pair's span is mostly the front's travel to the wall, whose time
-    goes as 1 / front speed, and the front speed grows about as the slope (2.5 mm mud
-    pairs, 3 to 10 deg: ratio x slope 1.57, 1.45, 1.61, 1.77, 1.60 deg)."""
-    points = sorted(points)
-    if len(points) == 1:
-        return float(points[0][1])
-    x = np.array([1.0 / max(s, MIN_COST_SLOPE_DEG) for s, _ in points])[::-1]
-    y = np.array([r for _, r in points], dtype=float)[::-1]
-    at = 1.0 / max(slope_deg, MIN_COST_SLOPE_DEG)
-    if x[0] <= at <= x[-1]:
-        return float(np.interp(at, x, y))
-    near = y[0] if at < x[0] else y[-1]
-    if np.ptp(x) == 0.0:
-        return float(near)
-    slope, intercept = np.polyfit(x, y, 1)
-    return float(max(intercept + slope * at, 0.25 * near))
+    """A cost ratio at slope_deg [deg] from (slope, ratio) points, linear in 1 / slope
+    (pair_spans.along_inverse_slope)."""
+    return along_inverse_slope(points, slope_deg)
 
 
 def cost_ratio(entry, scaling):
@@ -352,7 +367,7 @@ def estimate(campaign, out, workers=None, threads=None):
         seconds *= cost_ratio(entry, scaling)
         # a recalibrated case only has its summary derived again
         rows.append({"case_id": entry.case_id, "state": state, "particles": particles,
-                     "steps": steps,
+                     "steps": steps, "basis": estimate_basis(entry),
                      "seconds": 0.0 if state in ("finished", "recalibrated") else seconds})
     pending = sorted((r["seconds"] for r in rows if r["state"] != "finished"), reverse=True)
     lanes = [0.0] * max(1, workers)

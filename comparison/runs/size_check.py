@@ -7,7 +7,8 @@ import psutil
 
 from cases import CaseError
 from comparison.runs.nominal_rates import (DEM_ATOM_STEPS_PER_S_PER_RANK,
-                                           SPH_PARTICLE_STEPS_PER_S_PER_THREAD)
+                                           SPH_PARTICLE_STEPS_PER_S_PER_THREAD,
+                                           SPH_SECONDS_PER_EVALUATION)
 from dem_bridge.contact import time_step
 from dem_bridge.geometry import fill_grain_count
 from sph.defaults import sound_speed, viscosity_max
@@ -97,11 +98,14 @@ def check_size(case, yes_big=False, report=print, memory=None):
     fluid, wall = estimate_particles(case)
     need = (fluid + wall) * BYTES_PER_PARTICLE
     steps = estimate_steps(case)
-    minutes = (fluid + wall) * steps / SPH_PARTICLE_STEPS_PER_S_PER_THREAD / 60
+    # the nominal rate counts fluid particle-evaluations (comparison.runs.nominal_rates)
+    minutes = (fluid * steps / SPH_PARTICLE_STEPS_PER_S_PER_THREAD
+               + steps * SPH_SECONDS_PER_EVALUATION) / 60
     report(f"estimated: about {fluid + wall:.3g} particles, {need / GIB:.3g} GiB, "
            f"{steps:.3g} steps, {minutes:.3g} min on one thread at the nominal "
-           f"{SPH_PARTICLE_STEPS_PER_S_PER_THREAD:.3g} particle-steps/s "
-           f"(run.end_time_s = {case.run.end_time:g})")
+           f"{SPH_PARTICLE_STEPS_PER_S_PER_THREAD:.3g} fluid particle-steps/s "
+           f"to run.end_time_s = {case.run.end_time:g} (a run that stops once its "
+           f"thickness or plateau holds takes less)")
     spacing = case.sph.particle_spacing
     _refuse_too_big(
         f"sph.particle_spacing_m = {spacing:g}", fluid + wall, "particles", need, total,

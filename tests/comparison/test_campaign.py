@@ -142,28 +142,34 @@ def test_pair_estimate_charges_the_impact_window_to_the_obstacle_run_only():
     from types import SimpleNamespace
 
     from cases import load_case
-    from comparison.runs.bench_flume import impact_span_s
     from comparison.runs.campaign import estimate_case
+    from comparison.runs.pair_spans import (landing_intervals, pair_evaluations, spans_for,
+                                            steps_over, time_step)
     from sph.defaults import sound_speed
 
     rates = {"sph": 1e6}
     shipped = load_case("mud_flume")
     one_c = shipped.with_sph(impact_sound_speed=None)
+    spans = spans_for(shipped)
+    assert spans is not None and spans.impact_span_s > 0.0
+    with_impact, at_one_c = pair_evaluations(shipped, spans), pair_evaluations(one_c, spans)
+    # the undisturbed run has no impact: the same cost at either setting
+    assert with_impact["undisturbed"] == at_one_c["undisturbed"]
+    # the obstacle run's impact span costs its steps at the impact's c instead of the case's
+    marks = landing_intervals(shipped)
+    extra = steps_over(spans.impact_span_s, time_step(shipped, shipped.sph.impact_sound_speed),
+                       marks) - steps_over(spans.impact_span_s,
+                                           time_step(shipped, sound_speed(shipped).value), marks)
+    assert extra > 0.0
+    assert with_impact["obstacle"][1] == pytest.approx(at_one_c["obstacle"][1] + extra, rel=1e-12)
+    per_step = shipped.sph.rate_evaluations_per_step
     particles, steps, pair = estimate_case(SimpleNamespace(case=shipped, obstacle_height=None),
                                            rates)
     _, steps_one_c, pair_one_c = estimate_case(SimpleNamespace(case=one_c, obstacle_height=None),
                                                rates)
-    # at one c the two runs cost alike; the impact's c adds span x (c_impact / c - 1) nominal
-    # acoustic steps (the acoustic limit binds at both speeds; counted as predictor-corrector
-    # steps) to the obstacle run alone
-    span = impact_span_s(shipped.with_scene(obstacle_height=0.02))
-    h = shipped.sph.smoothing_ratio * shipped.sph.particle_spacing
-    extra = span * (shipped.sph.impact_sound_speed - sound_speed(shipped).value) / (
-        shipped.sph.time_step_factor * h) * shipped.sph.rate_evaluations_per_step
-    assert span > 0.0
-    assert steps == pytest.approx(steps_one_c + extra, rel=1e-9)
-    assert pair == pytest.approx(pair_one_c + particles * extra / rates["sph"], rel=1e-9)
-    assert pair_one_c == pytest.approx(2 * particles * steps_one_c / rates["sph"], rel=1e-12)
+    assert steps == pytest.approx(steps_one_c + extra * per_step, rel=1e-12)
+    assert pair == pytest.approx(pair_one_c + particles * extra * per_step / rates["sph"],
+                                 rel=1e-9)
 
 
 @pytest.mark.unit
@@ -200,7 +206,10 @@ def test_estimate_scales_pending_cases_by_the_finished_ones_measured_cost(tmp_pa
     (folder / "campaign_case.toml").write_text(_definition(done))
     atomic_write_json(folder / "summary.json", {"schema_version": 1})
     rates = measured_rates(campaign, tmp_path, 1)  # nominal: no run record yet
-    expected = estimate_case(done, rates)[2]
+    assert rates["sph_evaluation_s"] > 0.0
+    # the records below measure the nominal rate; a measured rate holds the fixed cost per
+    # evaluation, so the estimate they are compared with drops it
+    expected = estimate_case(done, {**rates, "sph_evaluation_s": 0.0})[2]
     for run, share in (("undisturbed", 0.1), ("obstacle", 0.2)):
         write_run_record(folder / run, RunRecord(
             solver="sph", status="finished", reason="plateau", particle_spacing_m=0.005,
@@ -210,6 +219,7 @@ def test_estimate_scales_pending_cases_by_the_finished_ones_measured_cost(tmp_pa
             particle_steps_per_s=rates["sph"] / done.case.sph.rate_evaluations_per_step,
             particles=1400))
     cost = estimate(campaign, tmp_path, workers=1, threads=1)
+    assert cost["rates"]["sph_evaluation_s"] == 0.0
     assert cost["cost_ratios"]["sph"]["ratio"] == pytest.approx(0.3)
     assert cost["cost_ratios"]["sph"]["cases"] == 1
     assert cost["cost_ratios"]["sph"]["by_group"] == {"mud": [[9.0, pytest.approx(0.3)]]}

@@ -1,0 +1,109 @@
+"""The recorded mud pairs a fresh campaign's estimate is charged from
+(comparison.runs.pair_spans): the step count of a run that lands on two clocks, and each
+recorded pair of the study's flume predicted from the others."""
+import math
+
+import pytest
+
+from cases import load_case
+from comparison.runs.pair_spans import (GEOMETRY_FIELDS, along_inverse_slope,
+                                        landing_intervals, pair_evaluations, reference_rows,
+                                        spans_for, steps_over, time_step)
+from sph.defaults import sound_speed
+
+pytestmark = pytest.mark.unit
+
+
+def test_steps_over_counts_each_gap_between_the_two_clocks():
+    # the 1 ms profile clock and the reservoir's 0.6 ms: landings at 0.6, 1.0, 1.2, 1.8,
+    # 2.0, 2.4 and 3.0 ms, gaps 0.6, 0.4, 0.2, 0.6, 0.2, 0.4, 0.6 ms
+    gaps_ms = (0.6, 0.4, 0.2, 0.6, 0.2, 0.4, 0.6)
+    for dt in (1.714285714e-4, 4.966887417e-5, 2e-5):
+        by_hand = sum(max(1, math.ceil(g * 1e-3 / dt - 0.05)) for g in gaps_ms)
+        assert steps_over(3e-3, dt, (1e-3, 6e-4)) == by_hand
+        assert steps_over(7.2, dt, (1e-3, 6e-4)) == pytest.approx(2400 * by_hand, abs=0.5)
+    # 1 ms alone at 5.83 steps a ms: 6 each
+    assert steps_over(1.0, 1.714285714e-4, (1e-3,)) == 6000
+    # a step longer than the clock: one per interval at least
+    assert steps_over(0.01, 5e-3, (1e-3,)) == 10
+    assert steps_over(0.0, 1e-4) == 0.0
+
+
+def test_along_inverse_slope_is_linear_in_inverse_slope_and_extrapolates_along_the_fit():
+    law = lambda s: 0.4 + 15.0 / s  # noqa: E731 - an arrival time's shape
+    points = [(s, law(s)) for s in (3.0, 6.0, 9.0, 14.0)]
+    for s in (3.0, 4.5, 10.0, 14.0, 16.0, 2.0):
+        assert along_inverse_slope(points, s) == pytest.approx(law(s), rel=1e-12)
+    assert along_inverse_slope([(9.0, 2.5)], 4.0) == 2.5
+
+
+def _case_of(row):
+    """The shipped mud flume with a recorded row's geometry, slope and spacing (and an end
+    time that caps nothing)."""
+    case = load_case("mud_flume").with_scene(
+        slope_deg=row["slope_deg"], reservoir_length=row["reservoir_length_m"],
+        obstacle_position=row["obstacle_position_m"],
+        bed_length_after_obstacle=row["bed_length_after_obstacle_m"])
+    return case.with_sph(particle_spacing=row["particle_spacing_m"]).with_run(end_time=20.0)
+
+
+def test_every_recorded_pair_has_the_geometry_and_numerics_of_a_shipped_case():
+    rows = reference_rows()
+    assert len(rows) >= 15
+    for row in rows:
+        case = _case_of(row)
+        assert spans_for(case, rows) is not None
+        # recorded at the shipped numerics: the time step the estimate charges is theirs
+        assert row["time_step_factor"] == case.sph.time_step_factor
+        assert row["rate_evaluations_per_step"] == case.sph.rate_evaluations_per_step
+        assert row["impact_sound_speed_m_s"] == case.sph.impact_sound_speed
+
+
+def test_each_recorded_pair_of_the_study_flume_is_predicted_from_the_others():
+    """Left out one at a time, each pair of the study's flume (3 to 14 deg at 2.5 mm, 12 deg
+    at 1.25 mm: a finer spacing charged from coarser pairs) is predicted from the others
+    within 25 % of its recorded fluid particle-steps, the step counts coming from the case's
+    own time step. (The 8.5 deg pair is left out: its obstacle run went back to its
+    restart once at half the step, a cost no estimate charges beforehand.)"""
+    rows = reference_rows()
+    study = [r for r in rows if r["obstacle_position_m"] == 2.0]
+    assert len(study) >= 12
+    assert any(r["particle_spacing_m"] == 0.00125 for r in study)
+    errors = []
+    for i, row in enumerate(study):
+        if row["blow_up_retries"]:
+            continue
+        case = _case_of(row)
+        spans = spans_for(case, study[:i] + study[i + 1:])
+        cost = pair_evaluations(case, spans)
+        predicted = sum(e for e, _ in cost.values()) / case.sph.rate_evaluations_per_step
+        recorded = row["undisturbed_particle_steps"] + row["obstacle_particle_steps"]
+        errors.append((row["slope_deg"], row["particle_spacing_m"], predicted / recorded - 1.0))
+    assert len(errors) >= 12
+    worst = max(errors, key=lambda e: abs(e[2]))
+    assert abs(worst[2]) < 0.25, errors
+
+
+def test_a_flume_without_recorded_pairs_has_no_spans():
+    case = load_case("mud_flume").with_scene(obstacle_position=1.5)
+    assert spans_for(case) is None
+    assert spans_for(load_case("mud_flume").with_scene(reservoir_mode="finite")) is None
+    assert spans_for(load_case("dambreak_zhou1999")) is None
+
+
+def test_an_obstacle_run_alone_starts_at_t0_and_an_end_time_caps_the_spans():
+    case = load_case("mud_flume")
+    spans = spans_for(case)
+    pair = pair_evaluations(case, spans)
+    alone = pair_evaluations(case, spans, ("obstacle",))
+    # from t = 0 it also steps through the approach the restart skips
+    assert alone["obstacle"][1] > pair["obstacle"][1]
+    capped = pair_evaluations(case.with_run(end_time=1.0), spans)
+    assert capped["undisturbed"][1] == steps_over(
+        1.0, time_step(case, sound_speed(case).value), landing_intervals(case))
+    assert capped["obstacle"][1] == 0.0  # the restart lies past the cap
+
+
+def test_the_table_keys_the_geometry_it_matches_on():
+    row = reference_rows()[0]
+    assert set(GEOMETRY_FIELDS) <= set(row)
