@@ -225,6 +225,10 @@ def comparison_quantities(summary, case):
     return out
 
 
+# the file in a campaign case's folder that holds its estimated pair time
+ESTIMATE_FILE = "estimate.json"
+
+
 def _run_facts(folder):
     facts = {}
     for run in ("undisturbed", "obstacle"):
@@ -237,6 +241,14 @@ def _run_facts(folder):
             facts.setdefault("viscosity_max_pa_s", record.get("viscosity_max_pa_s"))
     walls = [v for k, v in facts.items() if k.endswith("_wall_time_s") and _finite(v)]
     facts["pair_wall_time_s"] = float(sum(walls)) if walls else float("nan")
+    # what the campaign expected of the pair before it ran (comparison.runs.campaign)
+    estimate = Path(folder) / ESTIMATE_FILE
+    if estimate.exists():
+        expected = json.loads(estimate.read_text()).get("estimated_pair_wall_time_s")
+        facts["estimated_pair_wall_time_s"] = expected
+        facts["pair_wall_time_over_estimate"] = (
+            facts["pair_wall_time_s"] / expected if _finite(expected) and expected > 0
+            else float("nan"))
     return facts
 
 

@@ -23,11 +23,13 @@ import traceback
 from dataclasses import dataclass
 from pathlib import Path
 
+import numpy as np
+
 from cases import CaseError, loads_case
 from cases.case import same_run_inputs
 from cases.results import atomic_write_json, atomic_write_text
 from cases.run_record import RunRecordError, read_run_record
-from comparison.measurement.tidy import campaign_table, case_row
+from comparison.measurement.tidy import ESTIMATE_FILE, campaign_table, case_row
 from comparison.runs.nominal_rates import (DEM_ATOM_STEPS_PER_S_PER_RANK,
                                            SPH_PARTICLE_STEPS_PER_S_PER_THREAD,
                                            SPH_SECONDS_PER_EVALUATION)
@@ -378,6 +380,23 @@ def estimate(campaign, out, workers=None, threads=None):
             "rates": rates, "cost_ratios": scaling}
 
 
+def record_estimates(out, entries, expected):
+    """Write each entry's estimated pair time into its folder (ESTIMATE_FILE) before it runs,
+    unless an earlier call wrote one (a resumed case keeps the estimate made before it
+    started), so that the table can set what a pair took beside what was expected of it."""
+    rows = {row["case_id"]: row for row in expected["cases"]}
+    for entry in entries:
+        path = case_folder(out, entry.case_id) / ESTIMATE_FILE
+        row = rows.get(entry.case_id)
+        if row is None or path.exists():
+            continue
+        path.parent.mkdir(parents=True, exist_ok=True)
+        atomic_write_json(path, {
+            "estimated_pair_wall_time_s": row["seconds"], "basis": row["basis"],
+            "rates": expected["rates"]["source"], "threads_per_case": expected["threads_per_case"],
+            "written_utc": time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime())})
+
+
 def _client(workers, threads, scheduler_address):
     from dask.distributed import Client, LocalCluster
 
@@ -428,6 +447,7 @@ def run_campaign(campaign, out, workers=None, threads=None, scheduler_address=No
         expected = estimate(campaign, out, workers, threads)
         report(f"expected wall time {expected['wall_s'] / 60:.1f} min "
                f"({expected['rates']['source']} rates)")
+        record_estimates(out, todo, expected)
         client, cluster = _client(min(workers, len(todo)), threads, scheduler_address)
         try:
             from dask.distributed import as_completed
@@ -449,4 +469,13 @@ def run_campaign(campaign, out, workers=None, threads=None, scheduler_address=No
             if cluster is not None:
                 cluster.close()
     table = write_table(campaign, out)
+    ran = {o.case_id for o in outcomes if o.status == "finished"}
+    if ran and "estimated_pair_wall_time_s" in table:
+        rows = table[table["case_id"].isin(ran)]
+        rows = rows[np.isfinite(rows["estimated_pair_wall_time_s"].astype(float))]
+        if len(rows):
+            took = float(rows["pair_wall_time_s"].sum())
+            expected = float(rows["estimated_pair_wall_time_s"].sum())
+            report(f"the {len(rows)} pair(s) run took {took / 60:.1f} min of runs against "
+                   f"{expected / 60:.1f} min estimated ({took / expected:.2f} x)")
     return outcomes, table

@@ -115,12 +115,22 @@ def test_failing_case_is_recorded_and_the_others_run(tmp_path):
     path = _write(tmp_path, TINY.replace("[10.0, 14.0]", "[12.0]") + FAILING)
     out = tmp_path / "out"
     campaign = load_campaign(path)
+    messages = []
     with LocalCluster(n_workers=1, threads_per_worker=1, processes=True,
                       dashboard_address=None) as cluster:
-        outcomes, table = run_campaign(campaign, out, progress=False, report=lambda *_: None,
+        outcomes, table = run_campaign(campaign, out, progress=False, report=messages.append,
                                        scheduler_address=cluster.scheduler_address)
     statuses = {o.case_id: o.status for o in outcomes}
     assert statuses == {"mud_12deg": "finished", "short_12deg": "failed"}
+    # each case's estimate was written before it ran; the table sets the pair's time beside it
+    expected = json.loads((out / "cases" / "mud_12deg" / "estimate.json").read_text())
+    assert expected["estimated_pair_wall_time_s"] > 0.0 and "end_time_s" in expected["basis"]
+    done = table.set_index("case_id").loc["mud_12deg"]
+    assert done["estimated_pair_wall_time_s"] == pytest.approx(
+        expected["estimated_pair_wall_time_s"])
+    assert done["pair_wall_time_over_estimate"] == pytest.approx(
+        done["pair_wall_time_s"] / expected["estimated_pair_wall_time_s"])
+    assert any("1 pair(s) run took" in m for m in messages)
     failure = json.loads((out / "cases" / "short_12deg" / "failure.json").read_text())
     assert "no quasi-steady flow thickness" in failure["error"]
     assert failure["run"] == "undisturbed"
