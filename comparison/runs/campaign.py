@@ -30,9 +30,11 @@ from cases.case import same_run_inputs
 from cases.results import atomic_write_json, atomic_write_text
 from cases.run_record import RunRecordError, read_run_record
 from comparison.measurement.tidy import ESTIMATE_FILE, campaign_table, case_row
-from comparison.runs.nominal_rates import (DEM_ATOM_STEPS_PER_S_PER_RANK,
+from comparison.runs.nominal_rates import (DEM_2D_ATOM_STEPS_PER_S_PER_RANK,
+                                           DEM_2D_RANK_SPEEDUP,
+                                           DEM_ATOM_STEPS_PER_S_PER_RANK,
                                            SPH_PARTICLE_STEPS_PER_S_PER_THREAD,
-                                           SPH_SECONDS_PER_EVALUATION)
+                                           SPH_SECONDS_PER_EVALUATION, SPH_THREAD_SPEEDUP)
 from comparison.runs.bench_flume import estimate_full_run
 from comparison.runs.pair import run_pair, summarize_pair
 from comparison.runs.pair_spans import along_inverse_slope, pair_evaluations, spans_for
@@ -262,14 +264,27 @@ def estimate_basis(entry):
     return "mud: both runs to run.end_time_s (no recorded pair of this flume)"
 
 
+def nominal_dem_rate(campaign, ranks):
+    """Nominal LIGGGHTS atom-steps/s of one grain case on `ranks` ranks: the 2D decks' rate
+    when every grain case of the campaign is 2D (their ranks split the box along the chute,
+    DEM_2D_RANK_SPEEDUP), the 3D slab's otherwise."""
+    grains = [e.case for e in campaign.cases if e.case.solver == "dem"]
+    if grains and all(c.dem.dimension == 2 for c in grains):
+        speedup = DEM_2D_RANK_SPEEDUP.get(int(ranks), float(ranks))
+        return DEM_2D_ATOM_STEPS_PER_S_PER_RANK * speedup
+    return DEM_ATOM_STEPS_PER_S_PER_RANK * ranks
+
+
 def measured_rates(campaign, out, threads):
     """Per-case rates: the median measured in this campaign's finished runs, else the
-    nominal ones scaled by threads (ranks) per case. "sph_evaluation_s" [s]: the fixed cost
+    nominal ones scaled by threads (ranks) per case (the measured speed-ups of
+    nominal_rates). "sph_evaluation_s" [s]: the fixed cost
     of one evaluation of every particle's rates, nominal (0 once measured: a measured rate
     holds it)."""
-    rates = {"sph": SPH_PARTICLE_STEPS_PER_S_PER_THREAD * threads,
+    rates = {"sph": SPH_PARTICLE_STEPS_PER_S_PER_THREAD * SPH_THREAD_SPEEDUP.get(int(threads),
+                                                                              threads),
              "sph_evaluation_s": SPH_SECONDS_PER_EVALUATION,
-             "dem": DEM_ATOM_STEPS_PER_S_PER_RANK * threads}
+             "dem": nominal_dem_rate(campaign, threads)}
     sources = {"sph": "nominal", "dem": "nominal"}
     seen = {"sph": [], "dem": []}
     for entry in campaign.cases:

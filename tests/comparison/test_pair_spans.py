@@ -60,15 +60,20 @@ def test_every_recorded_pair_has_the_geometry_and_numerics_of_a_shipped_case():
 
 
 def test_each_recorded_pair_of_the_study_flume_is_predicted_from_the_others():
-    """Left out one at a time, each pair of the study's flume (3 to 14 deg at 2.5 mm, 12 deg
-    at 1.25 mm: a finer spacing charged from coarser pairs) is predicted from the others
-    within 25 % of its recorded fluid particle-steps, the step counts coming from the case's
-    own time step. (The 8.5 deg pair is left out: its obstacle run went back to its
-    restart once at half the step, a cost no estimate charges beforehand.)"""
+    """Left out one at a time, each pair of the study's flume (3 to 16 deg at 2.5 mm, 9, 12
+    and 16 deg at 1.25 mm: finer pairs charged from coarser ones too) is predicted from the
+    others, its steps from the case's own time step: the sum over the pairs, what a
+    campaign's estimate adds up, within 10 % of the recorded fluid particle-steps (the
+    issue's tolerance for a campaign is 25 %), and every pair within 30 %. (The worst is
+    the 1.25 mm, 9 deg pair, +26 %: it turned jet at 1.25 mm and its plateau held 0.6 s
+    sooner than the 2.5 mm pairs' around it. The 8.5 deg pair is left out: its obstacle run
+    went back to its restart once at half the step, a cost no estimate charges
+    beforehand.)"""
     rows = reference_rows()
     study = [r for r in rows if r["obstacle_position_m"] == 2.0]
-    assert len(study) >= 12
-    assert any(r["particle_spacing_m"] == 0.00125 for r in study)
+    assert len(study) >= 15
+    assert sum(r["particle_spacing_m"] == 0.00125 for r in study) >= 3
+    predicted_sum = recorded_sum = 0.0
     errors = []
     for i, row in enumerate(study):
         if row["blow_up_retries"]:
@@ -78,10 +83,13 @@ def test_each_recorded_pair_of_the_study_flume_is_predicted_from_the_others():
         cost = pair_evaluations(case, spans)
         predicted = sum(e for e, _ in cost.values()) / case.sph.rate_evaluations_per_step
         recorded = row["undisturbed_particle_steps"] + row["obstacle_particle_steps"]
+        predicted_sum += predicted
+        recorded_sum += recorded
         errors.append((row["slope_deg"], row["particle_spacing_m"], predicted / recorded - 1.0))
-    assert len(errors) >= 12
+    assert len(errors) >= 15
+    assert abs(predicted_sum / recorded_sum - 1.0) < 0.10, errors
     worst = max(errors, key=lambda e: abs(e[2]))
-    assert abs(worst[2]) < 0.25, errors
+    assert abs(worst[2]) < 0.30, errors
 
 
 def test_a_flume_without_recorded_pairs_has_no_spans():
@@ -107,3 +115,23 @@ def test_an_obstacle_run_alone_starts_at_t0_and_an_end_time_caps_the_spans():
 def test_the_table_keys_the_geometry_it_matches_on():
     row = reference_rows()[0]
     assert set(GEOMETRY_FIELDS) <= set(row)
+
+
+def test_the_nominal_grain_rate_follows_the_campaigns_dimension():
+    import dataclasses
+
+    from cases.campaign import load_campaign
+    from comparison.runs.campaign import nominal_dem_rate
+    from comparison.runs.nominal_rates import (DEM_2D_ATOM_STEPS_PER_S_PER_RANK,
+                                               DEM_2D_RANK_SPEEDUP,
+                                               DEM_ATOM_STEPS_PER_S_PER_RANK)
+
+    quick = load_campaign("quick")  # 2D grains
+    for ranks in DEM_2D_RANK_SPEEDUP:
+        assert nominal_dem_rate(quick, ranks) == pytest.approx(
+            DEM_2D_ATOM_STEPS_PER_S_PER_RANK * DEM_2D_RANK_SPEEDUP[ranks])
+    grain = next(e for e in quick.cases if e.case.solver == "dem")
+    slab = dataclasses.replace(grain, case=load_case("grain_flume"))
+    assert slab.case.dem.dimension == 3
+    mixed = dataclasses.replace(quick, cases=list(quick.cases) + [slab])
+    assert nominal_dem_rate(mixed, 2) == DEM_ATOM_STEPS_PER_S_PER_RANK * 2
