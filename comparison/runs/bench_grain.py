@@ -48,7 +48,7 @@ import tempfile
 import time
 from pathlib import Path
 
-from cases import load_case
+from cases import CaseError, load_case
 from comparison.runs.grain_records import write_common_records
 from dem_bridge.contact import grain_volume, time_step
 from dem_bridge.flume import run_grain_flume, settle_reservoir
@@ -106,6 +106,13 @@ def run_grain_benchmark(case_name="grain_flume", window_s=None, ranks=1, out_dir
         raise ValueError(f"case {case_name!r}: material.kind = {case.material.kind!r}; the "
                          f"grain bench needs a grain case")
     if case.dem.dimension == 2:
+        if int(ranks) != 1:
+            # a 2D box has no width to split: its ranks cut it along the chute, which gave
+            # no speed-up (session 20: 0.93 x on two ranks), and the plain input is one rank
+            raise CaseError(f"--ranks {ranks}: the 2D grain bench runs the deck and the plain "
+                            f"input on one rank each (ranks split a 2D box along the chute: "
+                            f"a 2D run was 0.93 x as fast on two ranks as on one); allowed: "
+                            f"--ranks 1, or run two cases side by side")
         return run_plane_benchmark(case, window_s or BENCH_WINDOW_2D_S, out_dir=out_dir,
                                    cache_dir=cache_dir, repeats=repeats, fix_costs=fix_costs,
                                    echo=echo)

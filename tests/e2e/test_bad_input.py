@@ -73,6 +73,7 @@ CASES = [
     ("field-density-0", lambda t: ["report", str(t), "--field-density", "0"], 2, ["--field-density"]),
     ("bench-particles-0", lambda t: ["bench", "sph", "--particles", "0"], 2, ["--particles"]),
     ("bench-window-neg", lambda t: ["bench", "flume", "--window", "-0.1"], 2, ["--window"]),
+    ("bench-grain-2d-ranks-2", lambda t: ["bench", "grain", "--ranks", "2"], 2, ["--ranks 2", "one rank", "allowed: --ranks 1"]),
     ("calibrate-jobs-0", lambda t: ["calibrate", "grain_flume", "--jobs", "0"], 2, ["--jobs"]),
     ("calibrate-slopes-neg", lambda t: ["calibrate", "grain_flume", "--slopes", "20", "-1"], 2, ["--slopes"]),
     ("stability-layers-0", lambda t: ["study", "stability", "--layers", "0"], 2, ["--layers"]),
