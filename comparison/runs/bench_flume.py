@@ -17,16 +17,16 @@ the front 0.2 m upstream of the obstacle until the pressure plateau holds,
 1.36 s, plateau stop at 2.3 s), and the pair (a 2 s undisturbed run plus that; at 5 mm
 the undisturbed run's thickness rule stopped it at 2.2 s).
 """
-import math
 import tempfile
 import time
 
 from cases import load_case
-from sph.defaults import sound_speed, viscosity_max
+from sph.defaults import sound_speed
 from sph.flume_run import run_flume
 from sph.particles import build_particles
 
 from comparison.measurement.signals import flume_stop_rule
+from comparison.runs.pair_spans import time_step as expected_time_step
 
 FLOW_THICKNESS_M = 0.025
 RESTARTED_SPAN_S = 0.95
@@ -49,18 +49,12 @@ def expected_particles(case):
 
 def estimate_full_run(case, particle_steps_per_s, end_time_s):
     """(particles, steps, seconds) of a run of `case` to end_time_s at the measured rate."""
-    scene, num = case.scene, case.sph
-    d = num.particle_spacing
-    h = num.smoothing_ratio * d
+    num = case.sph
     particles = expected_particles(case)
-    eta = viscosity_max(case).value
 
     def time_step(c):
-        limits = [h / c]
-        if math.isfinite(eta):
-            limits.append(case.material.density * h * h / eta)
         # in predictor-corrector steps, which the measured and nominal rates count
-        return num.time_step_factor * min(limits) / num.rate_evaluations_per_step
+        return expected_time_step(case, c) / num.rate_evaluations_per_step
 
     impact_span = impact_span_s(case)
     steps = (end_time_s - impact_span) / time_step(sound_speed(case).value)

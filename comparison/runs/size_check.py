@@ -1,7 +1,6 @@
 """Before a run allocates anything: how many particles (SPH) or grains (LIGGGHTS) and how
 much memory it will take, refused when it cannot fit in this machine's memory and,
 without --yes-big, when it is big (`check_size`)."""
-import math
 
 import psutil
 
@@ -9,9 +8,10 @@ from cases import CaseError
 from comparison.runs.nominal_rates import (DEM_ATOM_STEPS_PER_S_PER_RANK,
                                            SPH_PARTICLE_STEPS_PER_S_PER_THREAD,
                                            SPH_SECONDS_PER_EVALUATION)
+from comparison.runs.pair_spans import time_step as expected_time_step
 from dem_bridge.contact import time_step
 from dem_bridge.geometry import fill_grain_count
-from sph.defaults import sound_speed, viscosity_max
+from sph.defaults import sound_speed
 from sph.particles import boundary_rows
 
 # peak resident memory per particle of the full Herschel-Bulkley step (state arrays,
@@ -43,14 +43,8 @@ def estimate_steps(case):
     """Steps [count] to run.end_time at the step the acoustic and viscous limits give at
     the case's derived c and eta_max (the force limit aside), counted as
     predictor-corrector steps (SphNumerics.rate_evaluations_per_step)."""
-    num = case.sph
-    h = num.smoothing_ratio * num.particle_spacing
-    limits = [h / sound_speed(case).value]
-    eta = viscosity_max(case).value
-    if math.isfinite(eta) and eta > 0:
-        limits.append(case.material.density * h * h / eta)
-    return case.run.end_time / (num.time_step_factor * min(limits)) \
-        * num.rate_evaluations_per_step
+    return case.run.end_time / expected_time_step(case, sound_speed(case).value) \
+        * case.sph.rate_evaluations_per_step
 
 
 GIB = 2.0**30
