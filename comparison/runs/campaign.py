@@ -220,8 +220,9 @@ def estimate_case(entry, rates):
     case = entry.case
     runs = 1 if entry.obstacle_height is not None else 2
     if case.solver == "sph":
+        # the table's rows carry their reservoir mode: a flume of another mode has none
         spans = spans_for(case)
-        if spans is not None and case.scene.reservoir_mode == "constant-head":
+        if spans is not None:
             which = ("obstacle",) if runs == 1 else ("undisturbed", "obstacle")
             cost = pair_evaluations(case, spans, which)
             per_step = case.sph.rate_evaluations_per_step
@@ -255,11 +256,10 @@ def estimate_case(entry, rates):
 def estimate_basis(entry):
     """What estimate_case charges a case with, in words: the recorded pairs' spans, both
     runs to the end time, or the grains to the end time."""
-    case = entry.case
-    if case.solver != "sph":
+    if entry.case.solver != "sph":
         return "grains: both runs to run.end_time_s"
-    spans = spans_for(case)
-    if spans is not None and case.scene.reservoir_mode == "constant-head":
+    spans = spans_for(entry.case)
+    if spans is not None:
         return f"mud: the spans of {spans.source}"
     return "mud: both runs to run.end_time_s (no recorded pair of this flume)"
 

@@ -17,6 +17,8 @@ from the pending case's own time step, so a finer spacing, another c or another
 integrator is charged what it costs.
 """
 import csv
+import functools
+import json
 import math
 import sys
 from dataclasses import dataclass
@@ -95,15 +97,21 @@ def scene_fields(case):
             "consistency_pa_sn": material.consistency, "flow_index": material.flow_index}
 
 
-def reference_rows(path=REFERENCE):
-    """The recorded pairs shipped with the package, one dict per pair."""
+@functools.lru_cache(maxsize=4)
+def _read_rows(path):
     with open(path, newline="") as handle:
         rows = list(csv.DictReader(handle))
     for row in rows:
         for name, value in row.items():
             if name not in ("source", "reservoir_mode"):
                 row[name] = float(value)
-    return rows
+    return tuple(rows)
+
+
+def reference_rows(path=REFERENCE):
+    """The recorded pairs shipped with the package, one dict per pair (read once per
+    process; copies, so a caller may edit them)."""
+    return [dict(row) for row in _read_rows(str(path))]
 
 
 def spans_for(case, rows=None):
@@ -227,8 +235,6 @@ def _mean_fluid(folder, start_s):
 def recorded_pair_spans(folder):
     """One row of the reference table from a finished mud pair's folder (undisturbed/ and
     obstacle/ with their run.json, case.toml and sensors/mass_books.csv)."""
-    import json
-
     folder = Path(folder)
     undisturbed = json.loads((folder / "undisturbed" / "run.json").read_text())
     obstacle = json.loads((folder / "obstacle" / "run.json").read_text())
