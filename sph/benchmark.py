@@ -4,7 +4,8 @@ The scene: a block of the study's mud (tau_c = 4.9 Pa, K = 3.6 Pa s^n, n = 0.42)
 released at the left of a tank tilted by 10 deg, about `particles` fluid
 particles at 1 mm spacing (height/width 1/10), plus the wall particles. After a
 warm-up (JIT compilation and one list build), `steps` steps are timed through
-the production loop (`Model.advance_to`), then each phase is timed alone on
+the production loop (`Model.advance_to`) in BLOCKS stretches, the rate being the
+median stretch's (the whole run's mean beside it), then each phase is timed alone on
 the same state with the same kernels: neighbour search (list build), strain
 rate (wall extrapolation + strain rate, viscosity, stress), forces (momentum
 and continuity), integration (predictor, corrector, time step); each with the
@@ -79,11 +80,14 @@ def peak_rss_mb():
 
 
 def _time_phase(function, repeats):
+    """Median seconds of one call over `repeats` calls, after one untimed call."""
     function()
-    start = time.perf_counter()
+    seconds = []
     for _ in range(repeats):
+        start = time.perf_counter()
         function()
-    return (time.perf_counter() - start) / repeats
+        seconds.append(time.perf_counter() - start)
+    return float(np.median(seconds))
 
 
 def time_phases(model, repeats=20):
@@ -159,6 +163,15 @@ def time_phases(model, repeats=20):
     }
 
 
+BLOCKS = 5  # timed stretches of the run (the reference loop times 3 repetitions)
+
+
+def _blocks(steps):
+    """The run's `steps` cut into at most BLOCKS stretches of about equal length."""
+    count = max(1, min(BLOCKS, steps))
+    return [steps // count + (1 if k < steps % count else 0) for k in range(count)]
+
+
 def measure_run(particles, steps):
     """Build the scene, warm up, time `steps` steps; returns figures (no memory study)."""
     case = bench_case(particles)
@@ -167,11 +180,16 @@ def measure_run(particles, steps):
     model.advance_to(model.time_s + 20 * model.dt)  # JIT and first list builds
     start_steps = model.step_count
     before = model.counters.copy()
-    start = time.perf_counter()
-    model.advance_to(math.inf, max_steps=steps)
-    elapsed = time.perf_counter() - start
-    done = model.step_count - start_steps
     fluid = int(model.pa.fluid_idx.size)
+    block_rates = []
+    elapsed = 0.0
+    for block in _blocks(steps):
+        block_start, block_steps = time.perf_counter(), model.step_count
+        model.advance_to(math.inf, max_steps=block)
+        seconds = time.perf_counter() - block_start
+        elapsed += seconds
+        block_rates.append(fluid * (model.step_count - block_steps) / seconds)
+    done = model.step_count - start_steps
     run_counters = model.counters - before
     model.counters = run_counters
     phases = time_phases(model)
@@ -181,7 +199,11 @@ def measure_run(particles, steps):
         "particles": fluid, "wall_particles": int(model.pa.boundary_idx.size),
         "steps": done, "threads": numba.get_num_threads(),
         "wall_time_s": elapsed, "seconds_per_step": elapsed / done,
-        "particle_steps_per_s": fluid * done / elapsed,
+        # the median block, as the reference loop reports the median of its repetitions:
+        # on a shared host one slow stretch then moves neither figure of the ratio
+        "particle_steps_per_s": float(np.median(block_rates)),
+        "particle_steps_per_s_whole_run": fluid * done / elapsed,
+        "particle_steps_per_s_blocks": [float(r) for r in block_rates],
         "seconds_per_step_neighbour_search": phases["neighbour_search"],
         "seconds_per_list_build": phases["neighbour_search_per_build"],
         "list_builds": int(run_counters[COUNTER["list_builds"]]),
@@ -189,6 +211,10 @@ def measure_run(particles, steps):
         "seconds_per_step_forces": phases["forces"],
         "seconds_per_step_integration": phases["integration"],
         "neighbours_per_particle": int(model.nbr_start[-1]) / model.pa.x.size,
+        # where the ceiling binds the step skips the power law (sph.rheology): this sliding
+        # block holds far more such particles than a flume run does
+        "share_at_viscosity_max": float(run_counters[COUNTER["capped_particle_steps"]]
+                                        / max(run_counters[COUNTER["fluid_particle_steps"]], 1)),
         "state_bytes_per_particle": state_bytes / model.pa.x.size,
         "time_step_s": float(model.dt),
         "peak_rss_mb": peak_rss_mb(),

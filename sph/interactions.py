@@ -704,21 +704,24 @@ def time_step_limits(rho, viscosity, ax, az, drho, fluid_idx, h, c):
     """The four limits of physics.md [s], before the factor: h/c, min rho h^2/eta,
     min sqrt(h/|a|), min rho/|D| (the corrected form). NaN anywhere gives NaN."""
     visc = np.inf
-    force = np.inf
+    largest_acc_sq = 0.0
     rate = np.inf
     bad = 0
     for a in numba.prange(fluid_idx.shape[0]):
         i = fluid_idx[a]
         v = rho[i] * h * h / viscosity[i] if viscosity[i] > 0.0 else np.inf
-        acc = math.sqrt(ax[i] * ax[i] + az[i] * az[i])
-        f = math.sqrt(h / acc) if acc > 0.0 else np.inf
+        acc_sq = ax[i] * ax[i] + az[i] * az[i]
         d = abs(drho[i])
         r = rho[i] / d if d > 0.0 else np.inf
-        if not (math.isfinite(acc) and math.isfinite(d) and math.isfinite(rho[i])):
+        if not (math.isfinite(acc_sq) and math.isfinite(d) and math.isfinite(rho[i])):
             bad += 1
         visc = min(visc, v)
-        force = min(force, f)
+        largest_acc_sq = max(largest_acc_sq, acc_sq)
         rate = min(rate, r)
+    # sqrt(h / |a|) falls as |a| grows, and correctly rounded operations keep that order:
+    # its minimum is its value at the largest |a|^2, bitwise, at one square root per step
+    acc = math.sqrt(largest_acc_sq)
+    force = math.sqrt(h / acc) if acc > 0.0 else np.inf
     out = np.empty(4)
     out[LIMIT_ACOUSTIC] = h / c
     out[LIMIT_VISCOUS] = visc

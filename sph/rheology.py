@@ -25,7 +25,12 @@ def herschel_bulkley_viscosity(shear_rate, yield_stress, consistency, flow_index
         # the limit of K gamma^(n-1) at rest: K for n = 1, 0 for shear thickening
         eta = consistency if flow_index == 1.0 else 0.0
     else:
-        eta = yield_stress / shear_rate + consistency * shear_rate ** (flow_index - 1.0)
+        yield_part = yield_stress / shear_rate
+        # the yield term alone reaches the cap over most of a flume (the reservoir, dead
+        # zones): the power then cannot change the answer (K >= 0), so it is skipped
+        if yield_part >= viscosity_max:
+            return viscosity_max, True
+        eta = yield_part + consistency * shear_rate ** (flow_index - 1.0)
     if eta >= viscosity_max:
         return viscosity_max, True
     return eta, False

@@ -507,3 +507,31 @@ def test_pressure_gradient_balances_gravity_at_rest_default_sound_speed():
     assert np.max(np.abs(pa.az[away])) < bound
     assert np.max(np.abs(pa.ax[away])) < 1e-3 * 9.81
     assert set(np.unique(pa.kind)) == {FLUID, BOUNDARY}
+
+
+def test_time_step_limits_equal_the_particle_by_particle_minima():
+    # the force limit is taken at the largest |a|^2 (one square root per step): it must be
+    # the minimum over particles of sqrt(h / |a|) bitwise, and the other limits unchanged
+    from sph.interactions import time_step_limits
+
+    rng = np.random.default_rng(3)
+    n = 5000
+    rho = 1000.0 + rng.normal(0.0, 5.0, n)
+    viscosity = 10.0 ** rng.uniform(-3, 1.5, n)
+    ax = rng.normal(0.0, 1.0, n) * 10.0 ** rng.uniform(-6, 4, n)
+    az = rng.normal(0.0, 1.0, n) * 10.0 ** rng.uniform(-6, 4, n)
+    ax[:10] = 0.0
+    az[:10] = 0.0
+    drho = rng.normal(0.0, 50.0, n)
+    fluid_idx = np.arange(3, n, dtype=np.int64)  # the first three are not fluid
+    h, c = 0.0015, 30.0
+    limits = time_step_limits(rho, viscosity, ax, az, drho, fluid_idx, h, c)
+    i = fluid_idx
+    acc = np.sqrt(ax[i] ** 2 + az[i] ** 2)
+    by_particle = np.where(acc > 0.0, np.sqrt(h / np.where(acc > 0.0, acc, 1.0)), np.inf)
+    assert limits[0] == h / c
+    assert limits[1] == np.min(rho[i] * h * h / viscosity[i])
+    assert limits[2] == np.min(by_particle)
+    assert limits[3] == np.min(rho[i] / np.abs(drho[i]))
+    ax[100] = np.nan
+    assert np.isnan(time_step_limits(rho, viscosity, ax, az, drho, fluid_idx, h, c)[2])

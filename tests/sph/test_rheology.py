@@ -83,3 +83,17 @@ def test_shear_thickening_is_continuous_at_rest():
     eta_small, _ = herschel_bulkley_viscosity(1e-12, 0.0, K, 1.5, math.inf)
     assert eta_small == pytest.approx(K * 1e-6, rel=1e-12)  # the law itself
     assert abs(eta0 - eta_small) < 1e-5  # continuity at gamma = 0
+
+
+@pytest.mark.parametrize("consistency", [K, 0.0])
+def test_capped_by_the_yield_term_alone_is_the_full_formula(consistency):
+    # the power is skipped where tau_c / gamma alone reaches eta_max: the result must be the
+    # full formula's, capped or not, on both sides of that shear rate and at it
+    eta_max = 30.0
+    edge = TAU_C / eta_max
+    rates = np.concatenate([np.geomspace(edge * 0.5, edge * 2.0, 401),
+                            [edge, np.nextafter(edge, 0.0), np.nextafter(edge, 1.0)]])
+    for g in rates:
+        full = TAU_C / g + consistency * g ** (N - 1.0)
+        expected = (eta_max, True) if full >= eta_max else (full, False)
+        assert herschel_bulkley_viscosity(g, TAU_C, consistency, N, eta_max) == expected, g
