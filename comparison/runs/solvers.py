@@ -197,8 +197,10 @@ def make_solver(case, threads=None, ranks=None, allow_coarse=False, progress=Tru
     (grain_restart: GrainSolver's restart; blow_up_retries: SphSolver's, None for its
     default)."""
     if case.solver == "sph":
+        # resume: a run that finished (its end time, or its stop rule) of exactly this case
+        # stays as it is; one of a longer end time continues from its checkpoint
         return SphSolver(threads=threads, allow_coarse=allow_coarse, progress=progress,
-                         resume=resume, skip_finished=skip_finished,
+                         resume=resume, skip_finished=skip_finished or resume,
                          sensor_thickness_spacings=tuple(sensor_thickness_spacings),
                          blow_up_retries=DEFAULT_BLOW_UP_RETRIES if blow_up_retries is None
                          else int(blow_up_retries))

@@ -359,3 +359,25 @@ def test_cost_ratio_at_a_slope_is_linear_in_one_over_the_slope():
     x = [1 / 6, 1 / 9, 1 / 10]
     slope, intercept = np.polyfit(x, [0.25, 0.20, 0.14], 1)
     assert ratio_at_slope(noisy, 14.0) == pytest.approx(intercept + slope / 14.0)
+
+
+def test_a_resumed_mud_pair_keeps_its_finished_runs(tmp_path):
+    """`flume run --resume` on a pair killed in its obstacle run: the undisturbed run,
+    stopped by its thickness rule, is kept, not continued past its stop; a longer end
+    time makes it another case, which the resume then continues from its checkpoint."""
+    from cases import load_case
+    from cases.run_record import RunRecord, write_run_record
+    from comparison.runs.solvers import finished_run, make_solver
+
+    case = load_case("mud_flume")
+    solver = make_solver(case, resume=True)
+    assert solver.resume and solver.skip_finished
+    assert not make_solver(case).skip_finished
+    write_run_record(tmp_path, RunRecord(
+        solver="sph", status="plateau", reason="quasi-steady flow thickness",
+        particle_spacing_m=0.0025, sensor_thicknesses_m=(0.01,), simulated_time_s=2.9,
+        steps=100, wall_time_s=1.0, particle_steps=100, particle_steps_per_s=1.0,
+        particles=1))
+    (tmp_path / "case.toml").write_text(case.to_toml())
+    assert finished_run(case, tmp_path)
+    assert not finished_run(case.with_run(end_time=case.run.end_time + 1.0), tmp_path)
