@@ -99,7 +99,8 @@ def cmd_bench_sph(args):
     # the C reference sweep on as many threads, measured in the same call
     summary = with_reference(summary, "particle_steps_per_s", threads=summary["threads"])
     _emit(summary, args.json, ["particles", "steps", "threads", "particle_steps_per_s",
-                               "particle_steps_per_s_whole_run", "seconds_per_step", "seconds_per_step_neighbour_search",
+                               "particle_steps_per_s_whole_run", "seconds_per_step",
+                               "seconds_per_step_neighbour_search",
                                "seconds_per_step_strain_rate", "seconds_per_step_forces",
                                "seconds_per_step_integration", "share_at_viscosity_max",
                                "peak_rss_mb", "memory_per_particle_bytes",

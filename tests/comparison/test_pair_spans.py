@@ -59,22 +59,21 @@ def test_every_recorded_pair_has_the_geometry_and_numerics_of_a_shipped_case():
         assert row["impact_sound_speed_m_s"] == case.sph.impact_sound_speed
 
 
-def test_each_recorded_pair_of_the_study_flume_is_predicted_from_the_others():
-    """Left out one at a time, each pair of the study's flume (3 to 16 deg at 2.5 mm, 9, 12
-    and 16 deg at 1.25 mm: finer pairs charged from coarser ones too) is predicted from the
-    others, its steps from the case's own time step: the sum over the pairs, what a
-    campaign's estimate adds up, within 10 % of the recorded fluid particle-steps (the
-    issue's tolerance for a campaign is 25 %), and every pair within 30 %. (The worst is
-    the 1.25 mm, 9 deg pair, +26 %: it turned jet at 1.25 mm and its plateau held 0.6 s
-    sooner than the 2.5 mm pairs' around it. The 8.5 deg pair is left out: its obstacle run
-    went back to its restart once at half the step, a cost no estimate charges
-    beforehand.)"""
-    rows = reference_rows()
-    study = [r for r in rows if r["obstacle_position_m"] == 2.0]
+# The estimator's known miss: the 1.25 mm, 9 deg pair turned jet at 1.25 mm (dead-zone at
+# 2.5 mm) and its plateau held 0.6 s sooner than the pairs' around it: +26 %
+JET_AT_FINER_SPACING = (9.0, 0.00125)
+
+
+def _left_out_errors():
+    """(predicted fluid particle-steps summed, recorded summed, {(slope, spacing): relative
+    error}) of each pair of the study's flume predicted from the others, its steps from the
+    case's own time step. The 8.5 deg pair is left out: its obstacle run went back to its
+    restart once at half the step, a cost no estimate charges beforehand."""
+    study = [r for r in reference_rows() if r["obstacle_position_m"] == 2.0]
     assert len(study) >= 15
     assert sum(r["particle_spacing_m"] == 0.00125 for r in study) >= 3
     predicted_sum = recorded_sum = 0.0
-    errors = []
+    errors = {}
     for i, row in enumerate(study):
         if row["blow_up_retries"]:
             continue
@@ -85,11 +84,29 @@ def test_each_recorded_pair_of_the_study_flume_is_predicted_from_the_others():
         recorded = row["undisturbed_particle_steps"] + row["obstacle_particle_steps"]
         predicted_sum += predicted
         recorded_sum += recorded
-        errors.append((row["slope_deg"], row["particle_spacing_m"], predicted / recorded - 1.0))
+        errors[(row["slope_deg"], row["particle_spacing_m"])] = predicted / recorded - 1.0
     assert len(errors) >= 15
+    return predicted_sum, recorded_sum, errors
+
+
+def test_each_recorded_pair_of_the_study_flume_is_predicted_from_the_others():
+    """Left out one at a time, each pair of the study's flume (3 to 16 deg at 2.5 mm, 8, 9,
+    12 and 16 deg at 1.25 mm: finer pairs charged from coarser ones too) is predicted from
+    the others within 25 % of its recorded fluid particle-steps, and their sum, what a
+    campaign's estimate adds up, within 10 %; the known miss is the test below."""
+    predicted_sum, recorded_sum, errors = _left_out_errors()
     assert abs(predicted_sum / recorded_sum - 1.0) < 0.10, errors
-    worst = max(errors, key=lambda e: abs(e[2]))
-    assert abs(worst[2]) < 0.30, errors
+    others = {k: e for k, e in errors.items() if k != JET_AT_FINER_SPACING}
+    worst = max(others.values(), key=abs)
+    assert abs(worst) < 0.25, errors
+
+
+@pytest.mark.xfail(strict=True, reason="the estimate interpolates spans over slopes and "
+                   "cannot know that the 1.25 mm, 9 deg pair turns jet (dead-zone at 2.5 mm) "
+                   "and plateaus 0.6 s sooner: +26 %")
+def test_a_pair_whose_regime_flips_with_the_spacing_is_predicted_within_25_percent():
+    _, _, errors = _left_out_errors()
+    assert abs(errors[JET_AT_FINER_SPACING]) < 0.25, errors
 
 
 def test_a_flume_without_recorded_pairs_has_no_spans():
